@@ -106,6 +106,38 @@ class RunStream:
             if self.progress and self.read:
                 self._line.done(f"{self.label}: {self.read} runs read")
 
+    def facts(self, *, flights: bool = False) -> Iterator[Any] | None:
+        """Every run's :class:`uavlog.summaries.RunFacts` from the archive's per-run summaries (the fast
+        path), or ``None`` when the archive has none for some run (formats 1-4, a truncated file) or
+        (``flights=False``) a run has flight limits: then iterate the stream (the slow path).
+
+        A damaged archive is refused as iterating refuses it (:class:`UsageError`); the progress line
+        ends as it does after iterating.
+        """
+        from uavlog.archive import read_run_facts
+        from uavlog.errors import ArchiveError
+
+        if self.where is not None or self.reader is not None:
+            return None
+        try:
+            facts = read_run_facts(self.path)
+        except ArchiveError as exc:
+            raise UsageError(str(exc)) from None
+        except OSError as exc:
+            raise UsageError(f"{self.path}: cannot read: {exc.strerror or exc}") from None
+        if not facts or (not flights and any(f.flight for f in facts)):
+            return None
+        return self._counted(facts)
+
+    def _counted(self, facts: list[Any]) -> Iterator[Any]:
+        # Counted and closed as iterating counts runs, so that progress lines come in the same order.
+        for f in facts:
+            self.read += 1
+            self.selected += 1
+            yield f
+        if self.progress:
+            self._line.done(f"{self.label}: {self.read} runs read")
+
     def _tick(self) -> None:
         if self.progress:
             self._line.update(f"{self.label}: {self.read} runs read ...")

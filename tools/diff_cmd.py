@@ -26,6 +26,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--json", action="store_true", help="print JSON")
     p.add_argument("--png", metavar="FILE.png", help="write a success-rate chart (with B: A and B side by side)")
     p.add_argument("--by-group", action="store_true", help="single archive: one table per campaign group (grid size or map)")
+    p.add_argument("--no-summaries", action="store_true",
+                   help="decode every run instead of reading the per-run summaries of format-5 archives "
+                        "(the slow path; the same output)")
 
 
 def _pct(r) -> str:
@@ -99,12 +102,18 @@ def _chart(table, path: str, **kw) -> None:
     print(f"chart: {path}", file=sys.stderr)
 
 
+def _runs(stream: RunStream, args: argparse.Namespace):
+    """The archive's per-run summaries (the fast path; flights do not matter here), else the stream."""
+    facts = None if args.no_summaries else stream.facts(flights=True)
+    return stream if facts is None else facts
+
+
 def run(args: argparse.Namespace) -> int:
     from uavlog.diff import ab_table, approach_table, diff_archives
 
     if args.other is None:
         stream = RunStream(args.archive)
-        table = approach_table(stream, by_group=args.by_group)
+        table = approach_table(_runs(stream, args), by_group=args.by_group)
         if args.png:
             _chart(table, args.png)
         if args.json:
@@ -115,7 +124,7 @@ def run(args: argparse.Namespace) -> int:
     if args.by_group:
         raise UsageError("--by-group is for a single archive")
     sa, sb = RunStream(args.archive, label="A"), RunStream(args.other, label="B")
-    d = diff_archives(sa, sb)
+    d = diff_archives(_runs(sa, args), _runs(sb, args))
     if d.matched == 0:
         raise UsageError(f"no run of {sa.path} ({sa.read} runs) matches a run of {sb.path} ({sb.read} runs): "
                          "the two archives were not run on the same environments")

@@ -20,6 +20,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("archive", help="a campaign archive")
     p.add_argument("--out", metavar="DIR", default=None, help="the directory to write the report in (default: ARCHIVE's name with .mcap replaced by .report)")
     p.add_argument("--json", action="store_true", help="print the report JSON to stdout")
+    p.add_argument("--no-summaries", action="store_true",
+                   help="decode every run instead of reading the per-run summaries of a format-5 archive "
+                        "(the slow path; the same report)")
 
 
 def default_report_dir(archive: str | Path) -> Path:
@@ -27,7 +30,8 @@ def default_report_dir(archive: str | Path) -> Path:
     return derived_path(archive, "report")
 
 
-def make_report(archive: str, out: str | None = None, stream: RunStream | None = None) -> dict:
+def make_report(archive: str, out: str | None = None, stream: RunStream | None = None, *,
+                summaries: bool = True) -> dict:
     from uavlog.archive import read_campaign
     from uavlog.report import campaign_report, write_report
 
@@ -46,7 +50,8 @@ def make_report(archive: str, out: str | None = None, stream: RunStream | None =
         paths = write_flight_campaign_report(rep, out_dir, _pct)
     else:
         stream = stream or RunStream(archive)
-        rep = campaign_report(stream, config=config)
+        facts = stream.facts() if summaries else None  # the per-run summaries, else every run decoded
+        rep = campaign_report(stream if facts is None else facts, config=config)
         rep["truncated"] = stream.truncated
         paths = write_report(rep, out_dir)
     paths["_report"] = rep
@@ -57,7 +62,7 @@ def make_report(archive: str, out: str | None = None, stream: RunStream | None =
 def run(args: argparse.Namespace) -> int:
     check_archive_path(args.archive)
     check_output_dir(args.out or default_report_dir(args.archive), "--out")
-    paths = make_report(args.archive, args.out)
+    paths = make_report(args.archive, args.out, summaries=not args.no_summaries)
     rep = paths.pop("_report")
     stream = paths.pop("_stream")
     if args.json:

@@ -45,10 +45,14 @@ from .integrity import (
     RUN_COUNT, RUN_CRC, RUN_POSITION_FIELDS, ArchiveWalk, Msg, RunEnded, RunVerified, channel_format, check_channel,
     check_schema, header_format, message_run_id, open_archive, run_record_mismatch, seal, unseal, verify_open,
 )
-from .mcapfile import MAGIC, Malformed, RecordWalker, Short, chunk_records, parse_records, read_record_at, read_tail
+from .mcapfile import (
+    MAGIC, Malformed, RecordWalker, Short, chunk_records, parse_records, read_record_at, read_tail, verify_data_crc,
+)
 from .steps import step_layout
+from .summaries import SUMMARY_FIELD, RunFacts, SummaryError, parse_summary, summary_text
 
-__all__ = ["ArchiveWriter", "RunNotFound", "read_runs", "read_run", "list_runs", "read_campaign", "write_runs"]
+__all__ = ["ArchiveWriter", "RunNotFound", "read_runs", "read_run", "list_runs", "read_campaign", "write_runs",
+           "read_run_facts"]
 
 _RUN_FIELDS = ("run_id", "env", "start", "goal", "algorithm", "weights", "risk", "search", "approaches",
                "versions", "config", "timing")
@@ -179,6 +183,7 @@ def _run_metadata(run: Any) -> dict[str, str]:
         "approaches": j([a.trajectory.label for a in run.approaches]),
         "config": j(run.config),
         "versions": j(run.versions),
+        SUMMARY_FIELD: summary_text(run),  # format 5: what report and diff read instead of the run (uavlog.summaries)
     }
 
 
@@ -740,6 +745,55 @@ def list_runs(path: str | os.PathLike, *, on_truncated: str = "raise") -> list[s
     if summary is not None:
         return [fields["run_id"] for _, fields in summary.runs]
     return list(_scan(path, on_truncated=on_truncated, ids_only=True, preverify=False))
+
+
+def read_run_facts(path: str | os.PathLike) -> list[RunFacts] | None:
+    """Every run's :class:`uavlog.summaries.RunFacts` from its ``run`` record's summary (format 5), in order.
+
+    ``None`` when the archive cannot be answered this way: a truncated archive (no summary
+    section), one of format 1-4, or any run without a summary; the caller then reads the
+    runs (:func:`read_runs`, the slow path). Before answering, the data-section CRC is
+    checked over every byte (no decompression) and every ``run`` record's seal, so a
+    damaged archive is refused here as :func:`read_runs` refuses it (:class:`CorruptArchive`).
+    """
+    path = os.fspath(path)
+    summary = _summary(path)
+    if summary is None or (summary.version or 0) < 5:
+        return None
+    if any(SUMMARY_FIELD not in fields for _, fields in summary.runs):
+        return None
+    f, size = open_archive(path)
+    with f:
+        tail = read_tail(f, size, path)
+        if tail is None or not verify_data_crc(f, tail, path):
+            return None
+    out = []
+    for offset, fields in summary.runs:
+        try:
+            out.append(parse_summary(fields["run_id"], fields[SUMMARY_FIELD]))
+        except SummaryError as exc:
+            raise CorruptArchive(path, f"its `run` record's summary is not readable: {exc}", offset=offset,
+                                 kind="run", run_id=fields["run_id"], run_index=int(fields["run_index"])) from None
+    return out
+
+
+def decode_messages(path: str, run_id: str, run_index: int, messages: Iterable[tuple[str, bytes]]) -> Any:
+    """The ``Run`` of one run's archived ``(topic, payload)`` messages (the view layer skipped); ArchiveError if
+    they do not make one."""
+    b = _RunBuilder(path, run_id, run_index)
+    for topic, data in messages:
+        if not is_view_topic(topic):
+            b.add(topic, _body(path, Msg(0, 0, topic, run_id, run_index, 0, data)))
+    return b.build()
+
+
+def with_summary(enc: EncodedRun, path: str = "") -> EncodedRun:
+    """``enc`` with a summary in its ``run`` record: as read, or (a run of a format-1-4 archive, say
+    one a resumed campaign copies) made from its messages, decoded."""
+    if SUMMARY_FIELD in enc.metadata or not any(t == S.TOPIC_CONFIG for t, _, _ in enc.messages):
+        return enc  # summarised already, or not a plan run (a flight has none)
+    run = decode_messages(path, enc.run_id, 0, [(t, data) for t, _, data in enc.messages])
+    return dataclasses.replace(enc, metadata={**enc.metadata, SUMMARY_FIELD: summary_text(run)})
 
 
 def read_run(path: str | os.PathLike, run_id: str, *, on_truncated: str = "raise") -> Any:

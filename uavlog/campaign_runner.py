@@ -213,7 +213,7 @@ def run_campaign(
     continues after them. ``view``: give each new run its view layer
     (:mod:`uavlog.foxglove_view`).
     """
-    from .archive import ArchiveWriter, iter_encoded_runs
+    from .archive import ArchiveWriter, iter_encoded_runs, with_summary
     from .errors import ArchiveError, TruncatedArchive
 
     path = Path(path)
@@ -241,7 +241,7 @@ def run_campaign(
             item_runs: list[Any] = []
             try:
                 for enc in iter_encoded_runs(path):
-                    item_runs.append(enc)
+                    item_runs.append(with_summary(enc, str(path)))  # a format-1-4 archive's runs gain theirs
                     if len(item_runs) == n_alg:
                         for r in item_runs:
                             writer.write_run(r)

@@ -13,7 +13,8 @@ import numpy as np
 from uavlog.stats import rate
 
 from .charts import save_figure, success_figure
-from .rows import VERDICT_COLUMNS, approach_rows, environment_key
+from .rows import VERDICT_COLUMNS
+from .summaries import facts_of
 
 __all__ = ["ApproachStats", "approach_table", "diff_archives", "ArchiveDiff", "METRICS", "success_chart", "success_chart_figure", "ab_table"]
 
@@ -71,9 +72,10 @@ def approach_table(runs: Iterable[Any], *, by_group: bool = False, progress: Cal
     n_runs = no_path = 0
     for run in runs:
         n_runs += 1
-        if not run.search.found:
+        f = facts_of(run)
+        if not f.found:
             no_path += 1
-        for row in approach_rows(run):
+        for row in f.rows:
             g = row["group"] if by_group else "all"
             st = groups[g].get(row["approach"])
             if st is None:
@@ -108,16 +110,19 @@ _VCOLS = tuple(c for c, _ in VERDICT_COLUMNS)
 
 
 def _compact(run: Any) -> dict[str, Any]:
-    """What the diff needs of a run: search figures, and per approach (verdicts, metrics) tuples."""
+    """What the diff needs of a run (a ``Run`` or its facts): search figures, and per approach
+    (verdicts, metrics) tuples."""
+    f = facts_of(run)
     return {
-        "run_id": run.run_id,
-        "algorithm": run.algorithm,
-        "risk": run.risk,
-        "found": bool(run.search.found),
-        "length": float(run.search.length),
-        "expanded": int(run.search.expanded),
+        "run_id": f.run_id,
+        "algorithm": f.algorithm,
+        "risk": f.risk,
+        "found": f.found,
+        "length": f.length,
+        "expanded": f.expanded,
+        "env_key": f.env_key,
         "approaches": {r["approach"]: (tuple(bool(r[c]) for c in _VCOLS), tuple(float(r[m]) for m in METRICS))
-                       for r in approach_rows(run)},
+                       for r in f.rows},
     }
 
 
@@ -188,11 +193,11 @@ def diff_archives(runs_a: Iterable[Any], runs_b: Iterable[Any], *, progress: Cal
         for side, run in ((0, ra), (1, rb)):
             if run is None:
                 continue
-            key = environment_key(run)
             c = _compact(run)
+            key = c["env_key"]
             other = pending[1 - side].get(key)
             if other:
-                partner = _take(other, run.algorithm, run.risk)
+                partner = _take(other, c["algorithm"], c["risk"])
                 if not other:
                     del pending[1 - side][key]
                 if side == 0:

@@ -40,6 +40,7 @@ from . import schema as S
 from .errors import ArchiveError, CorruptArchive
 from .foxglove_view import VIEW_ENCODING, VIEW_SCHEMAS, is_view_topic, view_schema_name
 from .mcapfile import MAGIC, RecordWalker, Reporter, Short, read_tail, verify_data_crc
+from .summaries import SUMMARY_FIELD, summary_mismatch
 
 __all__ = ["READABLE_FORMATS", "seal", "unseal", "ArchiveWalk", "verify_archive", "check_archive", "ArchiveCheck",
            "Problem", "run_record_mismatch", "message_run_id", "header_format", "check_schema", "check_channel"]
@@ -547,11 +548,45 @@ class ArchiveCheck:
                 "problems": [p.__dict__ for p in self.problems], "truncated": self.truncated, "notes": self.notes}
 
 
+class _SummaryCheck:
+    """Cross-checks each verified run's stored summary (format 5) against the run decoded from its messages."""
+
+    def __init__(self, path: str, report: Reporter) -> None:
+        self.path, self.report = path, report
+        self.msgs: list[Msg] = []
+
+    def see(self, ev: Any, version: int | None) -> None:
+        if isinstance(ev, Msg):
+            if self.msgs and self.msgs[0].run_id != ev.run_id:
+                self.msgs = []
+            self.msgs.append(ev)
+        elif isinstance(ev, RunVerified):
+            msgs, self.msgs = [m for m in self.msgs if m.run_id == ev.run_id], []
+            plan = any(m.topic == S.TOPIC_CONFIG for m in msgs)  # a flight has no summary
+            if not plan or (version or 0) < 5 and SUMMARY_FIELD not in ev.metadata:
+                return
+            from .archive import decode_messages  # the reader, which imports this module
+
+            try:
+                run = decode_messages(self.path, ev.run_id, ev.run_index, [(m.topic, m.data) for m in msgs])
+            except ArchiveError as exc:
+                self.report(CorruptArchive(self.path, f"its messages do not decode: {exc}", offset=ev.offset,
+                                           kind="run", run_id=ev.run_id, run_index=ev.run_index))
+                return
+            bad = summary_mismatch(ev.metadata.get(SUMMARY_FIELD), run)
+            if bad:
+                self.report(CorruptArchive(self.path, f"its `run` metadata record {bad}", offset=ev.offset,
+                                           kind="summary", run_id=ev.run_id, run_index=ev.run_index))
+
+
 def check_archive(path: str | os.PathLike) -> ArchiveCheck:
     """Verify every CRC, record and run of an archive, collecting every problem (``uavplan check``).
 
     Beyond what the readers refuse, this goes on after a problem where the file's
     structure allows (a damaged chunk, a run whose record disagrees) to report the rest.
+    Each run of a format-5 archive is decoded and its stored summary
+    (:mod:`uavlog.summaries`) compared with the one its messages give; a difference is a
+    problem (kind ``summary``), since ``report`` and ``diff`` answer from the summaries.
     """
     path = os.fspath(path)
     f, size = open_archive(path)
@@ -563,8 +598,9 @@ def check_archive(path: str | os.PathLike) -> ArchiveCheck:
 
     with f:
         walk = ArchiveWalk(path, f, size, report=report)
-        for _ in walk:
-            pass
+        summaries = _SummaryCheck(path, report)
+        for ev in walk:
+            summaries.see(ev, walk.version)
     res.format_version = walk.version
     res.complete = walk.complete
     res.run_ids = walk.verified

@@ -16,7 +16,8 @@ from uavlog.stats import rate
 from .charts import save_figure, success_figure
 from .diff import ApproachStats
 from .flight_report import FlightTally, flight_chart, flight_markdown
-from .rows import VERDICT_COLUMNS, approach_rows
+from .rows import VERDICT_COLUMNS
+from .summaries import RunFacts, facts_of
 
 __all__ = ["PAPER_FIGURES", "campaign_report", "write_report", "chart_figure"]
 
@@ -41,7 +42,12 @@ def _group_order(g: str) -> tuple:
 
 def campaign_report(runs, *, config: dict | None = None, truncated: str | None = None,
                     progress: Callable[[int], None] | None = None) -> dict[str, Any]:
-    """Aggregate a stream of runs into the report dict (JSON-ready)."""
+    """Aggregate a stream of runs into the report dict (JSON-ready).
+
+    ``runs``: decoded ``Run`` records, or their :class:`uavlog.summaries.RunFacts` (from the
+    archive's per-run summaries; not for runs with flight limits, whose flights are
+    recomputed from their curves): the report is the same either way.
+    """
     stats: dict[str, dict[str, ApproachStats]] = defaultdict(dict)
     iters: dict[tuple[str, str], Counter] = defaultdict(Counter)
     runs_per_group: Counter = Counter()
@@ -53,23 +59,27 @@ def campaign_report(runs, *, config: dict | None = None, truncated: str | None =
     n = 0
     for run in runs:
         n += 1
-        g = (run.config.get("group") or f"{run.env.shape[1]}x{run.env.shape[0]}") + f", {run.algorithm}"
+        f = facts_of(run)
+        g = f"{f.group}, {f.algorithm}"
         runs_per_group[g] += 1
-        algorithms[run.algorithm] += 1
-        if not run.search.found:
+        algorithms[f.algorithm] += 1
+        if not f.found:
             no_path[g] += 1
-            if run.config.get("unplannable"):
+            if f.unplannable:
                 unplannable[g] += 1
         else:
-            expanded[g].append(int(run.search.expanded))
-        for row in approach_rows(run):
+            expanded[g].append(f.expanded)
+        for row in f.rows:
             st = stats[g].get(row["approach"])
             if st is None:
                 st = stats[g][row["approach"]] = ApproachStats(row["approach"])
             st.add(row)
             if row["converged"] is not None:
                 iters[(g, row["approach"])][int(row["iterations"])] += 1
-        flight.add(g, run)
+        if f.flight:  # flight times are recomputed from the curves: they need the run itself
+            if isinstance(run, RunFacts):
+                raise ValueError(f"run {f.run_id} has flight limits: its report needs the run, not its summary")
+            flight.add(g, run)
         if progress is not None:
             progress(n)
     groups = {}

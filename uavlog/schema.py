@@ -23,7 +23,7 @@ __all__ = [
 ]
 
 #: Version of the whole recording layout (entity tree + archive). Readers refuse newer ones.
-FORMAT_VERSION = 4
+FORMAT_VERSION = 5
 APPLICATION_ID = "uavplan"
 
 # --------------------------------------------------------------------------- time

@@ -54,8 +54,8 @@ def test_every_channel_has_a_registered_versioned_json_schema(tmp_path, run50):
             doc = json.loads(sc.data)
             assert doc["$schema"].startswith("https://json-schema.org/") and "run_id" in doc["required"]
         header = reader.get_header()
-        assert header.library.startswith("uavlog/format-4") and S.FORMAT_VERSION == 4
-        assert {ch.metadata["format_version"] for ch in summary.channels.values()} == {"4"}
+        assert header.library.startswith("uavlog/format-5") and S.FORMAT_VERSION == 5
+        assert {ch.metadata["format_version"] for ch in summary.channels.values()} == {"5"}
         assert all(ci.compression == "zstd" for ci in summary.chunk_indexes)
         metas = list(reader.iter_metadata())
     assert [m.name for m in metas] == ["run"]
