@@ -131,10 +131,102 @@ def _message_index(body: bytes) -> MessageIndex:
     return MessageIndex(channel_id, list(zip(values[::2], values[1::2])))
 
 
+class _Fields:
+    """Reads MCAP primitives from a record body, exactly: a read past the end or a bad string is Malformed."""
+
+    __slots__ = ("body", "pos", "end")
+
+    def __init__(self, body: bytes, pos: int = 0, end: int | None = None) -> None:
+        self.body, self.pos, self.end = body, pos, len(body) if end is None else end
+
+    def take(self, fmt: struct.Struct) -> tuple:
+        if self.pos + fmt.size > self.end:
+            raise Malformed(f"its content runs past its length ({len(self.body)} bytes)")
+        v = fmt.unpack_from(self.body, self.pos)
+        self.pos += fmt.size
+        return v
+
+    def string(self) -> str:
+        (n,) = self.take(_U32)
+        if self.pos + n > self.end:
+            raise Malformed(f"its content runs past its length ({len(self.body)} bytes)")
+        try:
+            v = self.body[self.pos:self.pos + n].decode("utf-8")
+        except UnicodeDecodeError:
+            raise Malformed("malformed content (UnicodeDecodeError)") from None
+        self.pos += n
+        return v
+
+    def sub(self) -> "_Fields":
+        """The map that follows (its u32 byte length first), as a reader of exactly those bytes."""
+        (n,) = self.take(_U32)
+        if self.pos + n > self.end:
+            raise Malformed(f"its content runs past its length ({len(self.body)} bytes)")
+        inner = _Fields(self.body, self.pos, self.pos + n)
+        self.pos += n
+        return inner
+
+    def done(self) -> None:
+        if self.pos != self.end:
+            raise Malformed("a length inside it disagrees with its content")
+
+
+_U32, _U64, _U16U64 = struct.Struct("<I"), struct.Struct("<Q"), struct.Struct("<HQ")
+_U64X2, _U64X4 = struct.Struct("<2Q"), struct.Struct("<4Q")
+
+
+def _metadata(body: bytes) -> Metadata:
+    """A Metadata record (one per run: read by every summary), parsed directly, as strictly as the stream parser."""
+    r = _Fields(body)
+    name = r.string()
+    m, fields = r.sub(), {}
+    while m.pos < m.end:
+        k = m.string()
+        if k in fields:  # the stream parser would keep one, and its write-back differ
+            raise Malformed("a length inside it disagrees with its content")
+        fields[k] = m.string()
+    r.done()
+    return Metadata(name=name, metadata=fields)
+
+
+def _metadata_index(body: bytes) -> MetadataIndex:
+    r = _Fields(body)
+    offset, length = r.take(_U64X2)
+    name = r.string()
+    r.done()
+    return MetadataIndex(offset=offset, length=length, name=name)
+
+
+def _chunk_index(body: bytes) -> ChunkIndex:
+    r = _Fields(body)
+    start, end, chunk_start, chunk_length = r.take(_U64X4)
+    m, offsets = r.sub(), {}
+    while m.pos < m.end:
+        ch, off = m.take(_U16U64)
+        if ch in offsets:
+            raise Malformed("a length inside it disagrees with its content")
+        offsets[ch] = off
+    (index_length,) = r.take(_U64)
+    compression = r.string()
+    compressed, uncompressed = r.take(_U64X2)
+    r.done()
+    return ChunkIndex(message_start_time=start, message_end_time=end, chunk_start_offset=chunk_start,
+                      chunk_length=chunk_length, message_index_offsets=offsets, message_index_length=index_length,
+                      compression=compression, compressed_size=compressed, uncompressed_size=uncompressed)
+
+
+_DIRECT: dict[int, Callable[[bytes], Any]] = {
+    Opcode.METADATA: _metadata, Opcode.METADATA_INDEX: _metadata_index, Opcode.CHUNK_INDEX: _chunk_index,
+}
+
+
 def _parse_exact(opcode: int, body: bytes) -> Any:
     """``body`` as exactly one record of ``opcode``; :class:`Malformed` (with the reason) otherwise."""
     if opcode == Opcode.MESSAGE_INDEX:
         return _message_index(body)
+    direct = _DIRECT.get(opcode)
+    if direct is not None:  # the records a summary has one of per run
+        return direct(body)
     try:
         rec, used = _parse(opcode, body)
     except _Incomplete:
