@@ -12,7 +12,7 @@ from pathlib import Path
 from uavlog.codec import strict_json
 
 from .archives import RunStream, check_archive_path
-from .errors import EXIT_FAILURE, UsageError
+from .errors import EXIT_DATA_LOSS, EXIT_FAILURE, EXIT_OK, UsageError
 from .paths import check_output_file, derived_path
 
 COMMAND = "recheck"
@@ -35,6 +35,10 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                      help="the recheck result archive to write (default: ARCHIVE's name with .mcap replaced by "
                           ".recheck.mcap, beside it)")
     res.add_argument("--no-result", action="store_true", help="do not write the recheck result archive")
+    p.add_argument("--summary", action="store_true",
+                   help="print the stored result (--result, default ARCHIVE.recheck.mcap) of an earlier recheck of "
+                        "this archive instead of re-checking: only if it was made by today's validator on the "
+                        "archive as it is now (else exit 2, saying why); the same output as that recheck")
 
 
 def _rate(v: float) -> str:
@@ -69,11 +73,61 @@ def table_text(res) -> str:
     return "\n".join(lines) + "\n"
 
 
+def _stored(args: argparse.Namespace, target: Path):
+    """``--summary``: the stored result of an earlier recheck, if it answers for this archive today."""
+    from uavlog.errors import ArchiveError
+    from uavlog.recheck import StaleResult, stored_result
+
+    if args.no_result or args.audit:
+        raise UsageError(f"--summary prints a stored result: not with {'--no-result' if args.no_result else '--audit'}")
+    if not target.is_file():
+        raise UsageError(f"--summary: no recheck result {target}; run `uavplan recheck {args.archive}` first")
+    try:
+        result = stored_result(target, args.archive)
+    except StaleResult as exc:
+        raise UsageError(f"--summary: {exc}; run `uavplan recheck {args.archive}` to re-check") from None
+    except ArchiveError as exc:
+        raise UsageError(f"--summary: {exc}") from None
+    print(f"recheck result: {target} (stored; made by today's validator on this archive, sha256 "
+          f"{result.source['sha256'][:12]})", file=sys.stderr)
+    return result
+
+
+def _print(args: argparse.Namespace, result) -> None:
+    if args.json:
+        json.dump(strict_json(result.to_dict()), sys.stdout, allow_nan=False)
+        sys.stdout.write("\n")
+    elif args.csv:
+        w = csv.writer(sys.stdout)
+        w.writerow(["run_id", "run_index", "approach", "safety", "outcome", "clearance", "sample_indices",
+                    "intervals", "interval_samples", "contacts", "contact_cells"])
+        for d in result.disagreements:
+            w.writerow([d.run_id, d.run_index, d.approach, d.safety, d.outcome, d.clearance,
+                        " ".join(map(str, d.sample_indices)), json.dumps(d.intervals), json.dumps(d.interval_samples),
+                        json.dumps(d.contacts), json.dumps(d.contact_cells)])
+    else:
+        sys.stdout.write(table_text(result))
+
+
+def _exit_code(args: argparse.Namespace, result, code: int) -> int:
+    fn, fp = result.count("false_negative"), result.count("false_positive")
+    wanted = {"false-negatives": fn, "false-positives": fp, "any": fn + fp}.get(args.fail_on or "", 0)
+    return EXIT_FAILURE if wanted else code
+
+
 def run(args: argparse.Namespace) -> int:
     from uavlog.recheck import RecheckResult, file_digest, recheck_run, write_recheck_archive
 
     src = check_archive_path(args.archive).resolve()
     target = None if args.no_result else Path(args.result) if args.result else derived_path(args.archive, "recheck", ".mcap")
+    if args.summary:
+        result = _stored(args, target if target is not None else derived_path(args.archive, "recheck", ".mcap"))
+        _print(args, result)
+        code = EXIT_OK
+        if result.truncated:  # as the recheck that made it said
+            print(f"warning: {result.truncated}", file=sys.stderr)
+            code = EXIT_DATA_LOSS
+        return _exit_code(args, result, code)
     for what, p, suffix in (("--result", target, ".mcap"), ("--audit", args.audit, ".rrd")):
         if p is not None and Path(p).resolve() == src:
             raise UsageError(f"{what} must not be the source archive (it is never modified)")
@@ -118,20 +172,5 @@ def run(args: argparse.Namespace) -> int:
         except OSError as exc:
             raise UsageError(f"cannot write the recheck result {target}: {exc.strerror or exc}") from None
         print(f"recheck result: {target}", file=sys.stderr)
-    if args.json:
-        json.dump(strict_json(result.to_dict()), sys.stdout, allow_nan=False)
-        sys.stdout.write("\n")
-    elif args.csv:
-        w = csv.writer(sys.stdout)
-        w.writerow(["run_id", "run_index", "approach", "safety", "outcome", "clearance", "sample_indices",
-                    "intervals", "interval_samples", "contacts", "contact_cells"])
-        for d in result.disagreements:
-            w.writerow([d.run_id, d.run_index, d.approach, d.safety, d.outcome, d.clearance,
-                        " ".join(map(str, d.sample_indices)), json.dumps(d.intervals), json.dumps(d.interval_samples),
-                        json.dumps(d.contacts), json.dumps(d.contact_cells)])
-    else:
-        sys.stdout.write(table_text(result))
-    code = stream.exit_code()
-    fn, fp = result.count("false_negative"), result.count("false_positive")
-    wanted = {"false-negatives": fn, "false-positives": fp, "any": fn + fp}.get(args.fail_on or "", 0)
-    return EXIT_FAILURE if wanted else code
+    _print(args, result)
+    return _exit_code(args, result, stream.exit_code())

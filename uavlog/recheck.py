@@ -43,6 +43,7 @@ from .integrity import SEAL, unseal
 __all__ = [
     "Disagreement", "RecheckResult", "recheck", "recheck_run", "file_digest",
     "write_recheck_archive", "read_recheck_archive", "RECHECK_SCHEMA_VERSION", "RECHECK_TOPICS", "contact_cells",
+    "validator_fingerprint", "stored_result", "StaleResult",
 ]
 
 #: How far (cells) a contact point may lie outside a square and still be "on" it (the
@@ -298,8 +299,10 @@ def recheck(
 # --------------------------------------------------------------------------- the result archive
 RECHECK_SCHEMA_VERSION = 1
 #: The recheck result file's format: 1 unsealed, written by mcap's writer directly; 2 written by
-#: :class:`uavlog.archive.McapWriter` (data CRC, sealed metadata, cut back when interrupted).
-RECHECK_FORMAT_VERSION = 2
+#: :class:`uavlog.archive.McapWriter` (data CRC, sealed metadata, cut back when interrupted); 3 names the
+#: validator that made it (``validator``: :func:`validator_fingerprint`), so that ``recheck --summary``
+#: can print a stored result of today's validator (:func:`stored_result`).
+RECHECK_FORMAT_VERSION = 3
 METADATA_RECHECK = "recheck"
 _SOURCE = {"type": "object", "description": "The archive re-checked (never modified): path, size, sha256.",
            "properties": {"path": {"type": "string"}, "bytes": {"type": "integer"}, "sha256": {"type": "string"}},
@@ -369,7 +372,8 @@ def _write_recheck_mcap(result: RecheckResult, tmp: Path) -> None:
                                           "source_sha256": str(result.source["sha256"]),
                                           "source_bytes": str(result.source["bytes"]),
                                           "schema_version": str(RECHECK_SCHEMA_VERSION),
-                                          "format_version": str(RECHECK_FORMAT_VERSION)})
+                                          "format_version": str(RECHECK_FORMAT_VERSION),
+                                          "validator": validator_fingerprint()})
         seq = {t: 0 for t in chans}
 
         def put(topic: str, t: int, obj: Any) -> None:
@@ -404,3 +408,85 @@ def read_recheck_archive(path: str | os.PathLike) -> dict[str, Any]:
             elif ch.topic == "/recheck/summary":
                 out["summary"] = body
     return out
+
+
+# --------------------------------------------------------------------------- a stored result, printed fast
+#: The modules whose code decides a fresh recheck: sampling and curves, the exact validator, the
+#: comparison, the grid classes, and this module (how the result is tallied).
+_VALIDATOR_MODULES = ("planners.bezier", "planners.validate", "planners.compare", "planners.grid", "planners.arrays",
+                      "uavlog.recheck")
+
+
+def validator_fingerprint() -> str:
+    """sha256 (16 hex digits) of the source of :data:`_VALIDATOR_MODULES`: which code a recheck result was made by.
+
+    A result archive (format 3) records it; :func:`stored_result` answers only for a result
+    of the same code, so a stored result is never printed as today's re-check after the
+    validator changed.
+    """
+    import importlib.util
+
+    h = hashlib.sha256()
+    for name in _VALIDATOR_MODULES:
+        spec = importlib.util.find_spec(name)
+        h.update(name.encode() + b"\0")
+        h.update(Path(spec.origin).read_bytes() if spec and spec.origin else b"?")
+    return h.hexdigest()[:16]
+
+
+_MISMATCH_KEYS = ("run_id", "approach", "safety", "archived_ok", "fresh_ok")  # RecheckResult.mismatched entries
+
+
+class StaleResult(ValueError):
+    """A stored recheck result does not answer for this archive with today's validator (the message says why)."""
+
+
+def stored_result(result_path: str | os.PathLike, source: str | os.PathLike) -> RecheckResult:
+    """The :class:`RecheckResult` a recheck of ``source`` wrote to ``result_path``, read back in full.
+
+    What ``uavplan recheck --summary`` prints instead of re-checking: answered only when the
+    result file verifies (data CRC, sealed metadata), is of format 3 or later, was made by
+    today's validator (:func:`validator_fingerprint`) and re-checked ``source`` as it is now
+    (its sha256). Otherwise :class:`StaleResult` says why; nothing archived in ``source`` is
+    ever taken for a re-checked verdict.
+    """
+    from .errors import ArchiveError
+    from .integrity import open_archive
+    from .mcapfile import read_tail, verify_data_crc
+
+    path = os.fspath(result_path)
+    f, size = open_archive(path)
+    with f:
+        tail = read_tail(f, size, path)
+        if tail is None or not verify_data_crc(f, tail, path):
+            raise StaleResult(f"{path}: not a complete recheck result (no data-section CRC)")
+    back = read_recheck_archive(path)
+    meta, summ = back["metadata"], back["summary"]
+    fv = meta.get("format_version", "")
+    if not fv.isdigit() or int(fv) < 3 or summ is None:
+        raise StaleResult(f"{path}: a recheck result of format {fv or '1'}, which does not name its validator")
+    if meta.get("validator") != validator_fingerprint():
+        raise StaleResult(f"{path}: made by another validator ({meta.get('validator')}; today's is "
+                          f"{validator_fingerprint()})")
+    digest = file_digest(source)
+    if (summ["source"]["sha256"], summ["source"]["bytes"]) != (digest["sha256"], digest["bytes"]):
+        raise StaleResult(f"{path}: the result of another archive (sha256 {summ['source']['sha256'][:12]}, "
+                          f"{source} has {digest['sha256'][:12]})")
+    try:
+        src = summ["source"]  # stored with sorted keys: back in the order a recheck makes them
+        res = RecheckResult(source={"path": src["path"], "bytes": src["bytes"], "sha256": src["sha256"]},
+                            runs=int(summ["runs"]), no_path=int(summ["no_path"]),
+                            archived_exact_mismatches=int(summ["archived_exact_mismatches"]),
+                            mismatched=[{k: m[k] for k in _MISMATCH_KEYS} for m in summ["mismatched"]],
+                            truncated=summ["truncated"])
+        for row in summ["table"]:
+            key = (row["approach"], bool(row["safety"]))
+            res.confusion[key] = Counter({o: int(row[o]) for o in OUTCOMES})
+            res.points[key] = Counter(samples=int(row["samples"]), missed=int(row["missed_samples"]),
+                                      spurious=int(row["spurious_samples"]))
+        for d in back["disagreements"]:
+            res.disagreements.append(Disagreement(**{**d, "clearance": math.nan if d["clearance"] is None
+                                                     else float(d["clearance"])}))
+    except (KeyError, TypeError, ValueError) as exc:
+        raise ArchiveError(f"{path}: not a readable recheck result: {type(exc).__name__}: {exc}") from None
+    return res
