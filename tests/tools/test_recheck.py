@@ -105,3 +105,64 @@ def test_truncated_archive_exit_3_unless_failing(archives, tmp_path, capsys):
     assert sha256(cut) == before
     # failures found in the whole runs still fail the check
     assert main(["recheck", str(cut), "--no-result", "--fail-on", "false-negatives"]) == 1
+
+
+def _say(argv, capsys):
+    code = main(argv)
+    out, err = capsys.readouterr()
+    return code, out, err
+
+
+@pytest.mark.parametrize("fmt", [[], ["--json"], ["--csv"]], ids=["text", "json", "csv"])
+def test_recheck_summary_prints_the_stored_result_as_the_recheck_printed_it(archives, tmp_path, capsys, fmt):
+    src = tmp_path / "fx.mcap"
+    src.write_bytes(archives["fixtures"].read_bytes())
+    live = _say(["recheck", str(src), *fmt, "--fail-on", "false-negatives"], capsys)
+    stored = _say(["recheck", str(src), "--summary", *fmt, "--fail-on", "false-negatives"], capsys)
+    assert live[0] == stored[0] == 1 and live[1] == stored[1] and live[1].strip()
+    assert "stored; made by today's validator" in stored[2] and "runs read" not in stored[2]  # nothing re-read
+    cut = truncated_archive(archives["runs"], tmp_path / "cut.mcap", 2)
+    live = _say(["recheck", str(cut)], capsys)
+    stored = _say(["recheck", str(cut), "--summary"], capsys)
+    assert live[0] == stored[0] == 3 and live[1] == stored[1]
+    assert [ln for ln in live[2].splitlines() if ln.startswith("warning:")] == \
+        [ln for ln in stored[2].splitlines() if ln.startswith("warning:")] != []
+
+
+def test_recheck_summary_refuses_a_result_it_cannot_vouch_for(archives, tmp_path, capsys, monkeypatch):
+    src = tmp_path / "fx.mcap"
+    src.write_bytes(archives["fixtures"].read_bytes())
+    other = tmp_path / "clean.mcap"
+    other.write_bytes(archives["clean"].read_bytes())
+
+    def refused(argv, *words):
+        code, out, err = _say(argv, capsys)
+        assert code == 2 and out == "" and len(err.strip().splitlines()) == 1 and "Traceback" not in err, err
+        assert err.startswith("uavplan recheck: error: --summary") and all(w in err for w in words), err
+
+    refused(["recheck", str(src), "--summary"], "no recheck result", "run `uavplan recheck")
+    assert main(["recheck", str(other)]) == 0
+    capsys.readouterr()
+    # the result of another archive
+    refused(["recheck", str(src), "--summary", "--result", str(tmp_path / "clean.recheck.mcap")], "another archive")
+    assert main(["recheck", str(src)]) == 0
+    capsys.readouterr()
+    # the archive changed since it was re-checked
+    src.write_bytes(archives["tampered"].read_bytes())
+    refused(["recheck", str(src), "--summary"], "another archive")
+    src.write_bytes(archives["fixtures"].read_bytes())
+    assert _say(["recheck", str(src), "--summary"], capsys)[0] == 0
+    # made by another validator: today's code differs from what made the result
+    import uavlog.recheck as R
+
+    real = R.validator_fingerprint()
+    monkeypatch.setattr(R, "validator_fingerprint", lambda: "0" * 16)
+    refused(["recheck", str(src), "--summary"], "made by another validator", real)
+    monkeypatch.setattr(R, "validator_fingerprint", lambda: real)
+    # a damaged result file
+    res = tmp_path / "fx.recheck.mcap"
+    data = bytearray(res.read_bytes())
+    data[len(data) // 3] ^= 0x04
+    res.write_bytes(bytes(data))
+    refused(["recheck", str(src), "--summary"], "corrupt")
+    refused(["recheck", str(src), "--summary", "--no-result"], "not with --no-result")
