@@ -1,18 +1,28 @@
-"""The default campaign's throughput (issue target: 3 x 1000 environments in under 2 minutes).
+"""The default campaign's throughput (issue targets: 3 x 1000 environments in under 2 minutes; with its report
+in at most 15 s; report, diff and recheck's summary in at most 3 s each).
 
-Runs ``uavplan campaign`` with the paper's defaults (or ``--envs N``) into a temporary
-archive using every core, then reads the per-phase wall-clock times that each run
-keeps in the archive (``Run.timing``) to say where the time goes.
+Runs the real ``uavplan campaign`` (its report included) with the paper's defaults (or ``--envs N``)
+into a temporary archive using every core, watching the peak memory of the campaign process and its
+workers; then times ``uavplan report``, ``uavplan diff`` (the archive against a copy) and
+``uavplan recheck --summary`` (after one ``uavplan recheck``) on that archive, each a fresh process,
+and reads the per-phase wall-clock times that each run keeps in the archive (``Run.timing``) to
+say where the time goes.
 
     python -m benchmarks.campaign_throughput            # the full default campaign
     python -m benchmarks.campaign_throughput --envs 100 # a quicker look
+    python -m benchmarks.campaign_throughput --slow     # also time report/diff without the summaries
 """
 
 from __future__ import annotations
 
 import argparse
 import os
+import re
+import shutil
+import subprocess
+import sys
 import tempfile
+import threading
 import time
 from collections import defaultdict
 from pathlib import Path
@@ -20,8 +30,8 @@ from pathlib import Path
 import numpy as np
 
 from planners.campaign_items import CampaignConfig
-from uavlog import read_runs
-from uavlog.campaign_runner import default_workers, run_campaign
+from uavlog import list_runs, read_runs
+from uavlog.campaign_runner import default_workers
 
 PHASES = ("search_wall_s", "smooth_s", "rounding_s", "exact_s", "metrics_s")
 
@@ -31,15 +41,17 @@ def main(argv=None) -> int:
     ap.add_argument("--envs", type=int, default=1000)
     ap.add_argument("--workers", type=int, default=None)
     ap.add_argument("--keep", metavar="FILE.mcap", help="keep the archive here")
+    ap.add_argument("--slow", action="store_true", help="also time report and diff on the slow path (--no-summaries)")
     args = ap.parse_args(argv)
     cfg = CampaignConfig(envs=args.envs)
     workers = args.workers or default_workers()
     with tempfile.TemporaryDirectory() as tmp:
         path = Path(args.keep) if args.keep else Path(tmp) / "campaign.mcap"
-        t0 = time.perf_counter()
-        prog = run_campaign(cfg, path, workers=workers)
-        wall = time.perf_counter() - t0
+        camp = campaign_with_report(path, cfg, workers)
+        wall = camp["campaign_s"]
+        prog = argparse.Namespace(done=len(list_runs(path)))
         size = path.stat().st_size
+        tools = tool_times(path, Path(tmp), slow=args.slow)
         t1 = time.perf_counter()
         per_group: dict[str, dict[str, list[float]]] = defaultdict(lambda: defaultdict(list))
         n = 0
@@ -52,8 +64,8 @@ def main(argv=None) -> int:
     print(f"campaign: sizes {cfg.sizes} x {cfg.envs} envs, {prog.done} runs, {workers} workers, {os.cpu_count()} cores")
     print(f"wall time: {wall:.1f} s ({prog.done / wall:.1f} runs/s) — target < {target:.0f} s for the default: "
           f"{'PASS' if wall < target else 'MISS'}" + ("" if cfg.envs == 1000 else " (not the full campaign)"))
-    print(f"archive: {size / 1e6:.1f} MB ({size / prog.done / 1e3:.1f} kB/run); writer (this process): {prog.write_s:.1f} s; "
-          f"reading it back: {read_s:.1f} s")
+    print(f"archive: {size / 1e6:.1f} MB ({size / prog.done / 1e3:.1f} kB/run); reading it back: {read_s:.1f} s")
+    print_issue11(camp, tools, full=cfg.envs == 1000)
     compute = sum(sum(d["total_s"]) for d in per_group.values())
     print(f"worker compute (sum over runs): {compute:.1f} s = {compute / workers:.1f} s per worker")
     print(f"{'group':>8} {'runs':>5} " + " ".join(f"{p.removesuffix('_s'):>12}" for p in PHASES) + f" {'total':>9}   (mean ms per run)")
@@ -64,6 +76,106 @@ def main(argv=None) -> int:
     print("share of compute: " + ", ".join(f"{p.removesuffix('_s')} {100 * v:.0f} %" for p, v in shares.items())
           + f"; Run assembly: {100 * (1 - sum(shares.values())):.0f} % (archive encoding runs in the workers after this)")
     return 0
+
+
+# ----------------------------------------------------------------- issue #11: campaign + report, summaries, memory
+def _cli(*args: str) -> list[str]:
+    return [sys.executable, "-m", "tools.cli", *args]
+
+
+def _vmhwm(pid: int) -> int | None:
+    """Peak resident set (VmHWM, kB) of a live process, from /proc."""
+    try:
+        with open(f"/proc/{pid}/status") as f:
+            for line in f:
+                if line.startswith("VmHWM:"):
+                    return int(line.split()[1])
+    except OSError:
+        return None
+    return None
+
+
+def _children(pid: int) -> list[int]:
+    try:
+        with open(f"/proc/{pid}/task/{pid}/children") as f:
+            return [int(c) for c in f.read().split()]
+    except OSError:
+        return []
+
+
+def campaign_with_report(path: Path, cfg: CampaignConfig, workers: int) -> dict:
+    """``uavplan campaign`` (the real command, its report included) timed from outside, its process tree's
+    peak memory sampled from /proc every 50 ms (VmHWM: each process's own peak)."""
+    argv = _cli("campaign", "--out", str(path), "--sizes", ",".join(map(str, cfg.sizes)), "--envs", str(cfg.envs),
+                "--workers", str(workers))
+    t0 = time.perf_counter()
+    proc = subprocess.Popen(argv, stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True)
+    peaks: dict[int, int] = {}
+    done = threading.Event()
+
+    def watch() -> None:
+        while not done.is_set():
+            for pid in [proc.pid, *_children(proc.pid)]:
+                hwm = _vmhwm(pid)
+                if hwm is not None:
+                    peaks[pid] = max(peaks.get(pid, 0), hwm)
+            time.sleep(0.05)
+
+    t = threading.Thread(target=watch, daemon=True)
+    t.start()
+    out, _ = proc.communicate()
+    total = time.perf_counter() - t0
+    done.set()
+    t.join()
+    if proc.returncode != 0:
+        raise SystemExit(f"uavplan campaign failed (exit {proc.returncode}): {out}")
+    m = re.search(r"campaign archive: .* in ([0-9.]+) s", out)
+    campaign_s = float(m.group(1)) if m else float("nan")
+    parent = peaks.pop(proc.pid, 0)
+    return {"total_s": total, "campaign_s": campaign_s, "parent_kb": parent, "workers_kb": sorted(peaks.values()),
+            "workers": workers}
+
+
+def _timed(argv: list[str]) -> float:
+    t0 = time.perf_counter()
+    r = subprocess.run(argv, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+    dt = time.perf_counter() - t0
+    if r.returncode != 0:
+        raise SystemExit(f"{' '.join(argv[2:])} failed (exit {r.returncode}): {r.stderr.strip()}")
+    return dt
+
+
+def tool_times(path: Path, tmp: Path, *, slow: bool) -> dict:
+    """Fresh-process wall times of report, diff (the archive against a copy) and recheck --summary."""
+    other = tmp / "copy.mcap"
+    shutil.copyfile(path, other)
+    result = tmp / "campaign.recheck.mcap"
+    out = {"recheck_s": _timed(_cli("recheck", str(path), "--result", str(result)))}
+    out["report"] = _timed(_cli("report", str(path), "--out", str(tmp / "report")))
+    out["diff"] = _timed(_cli("diff", str(path), str(other)))
+    out["recheck --summary"] = _timed(_cli("recheck", str(path), "--summary", "--result", str(result)))
+    if slow:
+        out["report --no-summaries"] = _timed(_cli("report", str(path), "--out", str(tmp / "report2"), "--no-summaries"))
+        out["diff --no-summaries"] = _timed(_cli("diff", str(path), str(other), "--no-summaries"))
+    return out
+
+
+def print_issue11(camp: dict, tools: dict, *, full: bool) -> None:
+    note = "" if full else " (not the full campaign)"
+    load = os.getloadavg()[0]
+    ok = lambda v, target: "PASS" if v <= target else "MISS"  # noqa: E731
+    print(f"campaign + report (uavplan campaign, fresh process): {camp['total_s']:.1f} s (campaign {camp['campaign_s']:.1f} s, "
+          f"report and start-up {camp['total_s'] - camp['campaign_s']:.1f} s) — target <= 15 s: "
+          f"{ok(camp['total_s'], 15.0)}{note}; load {load:.1f}")
+    for name in ("report", "diff", "recheck --summary"):
+        print(f"{name} on that archive (fresh process): {tools[name]:.2f} s — target <= 3 s: {ok(tools[name], 3.0)}{note}")
+    for name in ("report --no-summaries", "diff --no-summaries"):
+        if name in tools:
+            print(f"{name} (the slow path, for comparison): {tools[name]:.2f} s")
+    print(f"recheck (re-validating every trajectory, which wrote the result --summary prints): {tools['recheck_s']:.1f} s")
+    w = camp["workers_kb"]
+    print(f"peak RSS (VmHWM): campaign process {camp['parent_kb'] / 1024:.0f} MB; {len(w)} worker(s) "
+          f"{', '.join(f'{k / 1024:.0f}' for k in w)} MB; sum {(camp['parent_kb'] + sum(w)) / 1024:.0f} MB")
 
 
 if __name__ == "__main__":
