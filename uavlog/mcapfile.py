@@ -179,12 +179,29 @@ def _metadata(body: bytes) -> Metadata:
     """A Metadata record (one per run: read by every summary), parsed directly, as strictly as the stream parser."""
     r = _Fields(body)
     name = r.string()
-    m, fields = r.sub(), {}
-    while m.pos < m.end:
-        k = m.string()
-        if k in fields:  # the stream parser would keep one, and its write-back differ
-            raise Malformed("a length inside it disagrees with its content")
-        fields[k] = m.string()
+    m = r.sub()
+    fields: dict[str, str] = {}
+    pos, end, unpack = m.pos, m.end, _U32.unpack_from
+    try:  # the map's strings, in one tight loop: every length within the map, the map consumed exactly
+        while pos < end:
+            if pos + 4 > end:
+                raise Malformed(f"its content runs past its length ({len(body)} bytes)")
+            (n,) = unpack(body, pos)
+            pos += 4
+            if pos + n + 4 > end:
+                raise Malformed(f"its content runs past its length ({len(body)} bytes)")
+            k = body[pos:pos + n].decode("utf-8")
+            pos += n
+            (n,) = unpack(body, pos)
+            pos += 4
+            if pos + n > end:
+                raise Malformed(f"its content runs past its length ({len(body)} bytes)")
+            if k in fields:  # the stream parser would keep one, and its write-back differ
+                raise Malformed("a length inside it disagrees with its content")
+            fields[k] = body[pos:pos + n].decode("utf-8")
+            pos += n
+    except UnicodeDecodeError:
+        raise Malformed("malformed content (UnicodeDecodeError)") from None
     r.done()
     return Metadata(name=name, metadata=fields)
 

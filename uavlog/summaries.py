@@ -129,14 +129,17 @@ def parse_summary(run_id: str, text: str) -> RunFacts:
         raise SummaryError(f"not a {SUMMARY_SCHEMA} object")
     try:
         group, algorithm, risk = str(d["group"]), str(d["algorithm"]), str(d["risk"])
+        head = {"run_id": run_id, "group": group, "algorithm": algorithm, "risk": risk}
+        n_values = 1 + len(_ROW_VALUES)
         rows = []
         for a in d["approaches"]:
-            if len(a) != 1 + len(_ROW_VALUES):
-                raise SummaryError(f"an approach entry of {len(a)} values, expected {1 + len(_ROW_VALUES)}")
-            row = {"run_id": run_id, "group": group, "algorithm": algorithm, "risk": risk, "approach": str(a[0])}
+            if len(a) != n_values:
+                raise SummaryError(f"an approach entry of {len(a)} values, expected {n_values}")
+            row = {**head, "approach": str(a[0])}
             for k, v in zip(_ROW_VALUES, a[1:]):
-                row[k] = _unnum(v) if k in _FLOATS else v
-            rows.append({k: row[k] for k in ROW_FIELDS})
+                # floats are JSON numbers (a whole one may read back as an int), non-finite ones strings
+                row[k] = (v if type(v) is float else _unnum(v)) if k in _FLOATS else v
+            rows.append(row)
         return RunFacts(run_id=run_id, group=group, algorithm=algorithm, risk=risk, found=d["found"] is True,
                         unplannable=d["unplannable"] is True, expanded=int(d["expanded"]),
                         length=_unnum(d["length"]), env_key=str(d["env_key"]), rows=tuple(rows),
