@@ -26,18 +26,12 @@ from collections.abc import Iterable, Iterator
 from pathlib import Path
 from typing import Any
 
-import numpy as np
 from mcap.opcode import Opcode
 from mcap.records import Channel, Chunk, ChunkIndex, Header, Message, Metadata, MetadataIndex, Schema
 from mcap.writer import CompressionType, Writer
 
-from planners.grid import Environment
-from planners.run import ApproachRecord, Run
-from planners.search_result import SearchResult
-from planners.trace import SearchTrace
-
 from . import schema as S
-from .codec import CodecError, decode, decode_array, encode, encode_array
+from .codec import CodecError, decode, encode, encode_array
 from .errors import ArchiveError, CorruptArchive, TruncatedArchive, TruncatedArchiveWarning
 from .foxglove_view import VIEW_ENCODING, is_view_topic
 from .foxglove_view import stamp as stamp_view
@@ -48,6 +42,8 @@ from .integrity import (
 from .mcapfile import (
     MAGIC, Malformed, RecordWalker, Short, chunk_records, parse_records, read_record_at, read_tail, verify_data_crc,
 )
+from .runbuild import RunBuilder as _RunBuilder
+from .runbuild import decode_messages, message_body
 from .steps import step_layout
 from .summaries import SUMMARY_FIELD, RunFacts, SummaryError, parse_summary, summary_text
 
@@ -427,112 +423,6 @@ def write_runs(path: str | os.PathLike, runs: Iterable[Any], *, campaign: dict[s
 MCAP_MAGIC = MAGIC
 
 
-class _RunBuilder:
-    """Collects one run's messages and rebuilds the ``Run`` when its end marker arrives."""
-
-    def __init__(self, path: str, run_id: str, run_index: int) -> None:
-        self.path = path
-        self.run_id = run_id
-        self.run_index = run_index
-        self.msgs: dict[str, list[dict[str, Any]]] = {t: [] for t in S.TOPICS}
-
-    def add(self, topic: str, body: dict[str, Any]) -> None:
-        if topic not in self.msgs:  # a flight (uavlog.flight_campaign reads those)
-            raise self._fail(f"a {topic} message: this run is a flight into unknown terrain, not a plan run "
-                             "(read it with uavlog.flight_campaign.read_flight_runs)")
-        self.msgs[topic].append(body)
-
-    def describe(self) -> str:
-        have = [f"{len(v)} {t}" for t, v in self.msgs.items() if v]
-        return ", ".join(have) if have else "nothing"
-
-    def _fail(self, what: str) -> ArchiveError:
-        return ArchiveError(f"{self.path}: run {self.run_id} (index {self.run_index}): {what}")
-
-    def _one(self, topic: str) -> dict[str, Any]:
-        m = self.msgs[topic]
-        if len(m) != 1:
-            raise self._fail(f"expected one {topic} message, found {len(m)}")
-        return m[0]
-
-    def build(self) -> Any:
-        try:
-            return self._build()
-        except CodecError as exc:
-            raise self._fail(str(exc)) from None
-        except ArchiveError:
-            raise
-        except Exception as exc:  # a record class refused the decoded values
-            raise self._fail(f"cannot rebuild the run: {type(exc).__name__}: {exc}") from None
-
-    def _build(self) -> Any:
-        end = self._one(S.TOPIC_END)
-        counts = end.get("counts", {})
-        for topic in S.TOPICS:
-            if topic == S.TOPIC_END:
-                continue
-            if len(self.msgs[topic]) != counts.get(topic, 0):
-                raise self._fail(f"end marker lists {counts.get(topic, 0)} {topic} message(s), found {len(self.msgs[topic])}")
-        cfg = self._one(S.TOPIC_CONFIG)
-        env_b = self._one(S.TOPIC_ENVIRONMENT)
-        sr_b = self._one(S.TOPIC_SEARCH_RESULT)
-        tim = self._one(S.TOPIC_TIMING)
-
-        env = Environment(**{k: decode(v) for k, v in env_b.items() if k != "run_id"})
-        trace = None
-        if sr_b.get("has_trace"):
-            parts = sorted(self.msgs[S.TOPIC_SEARCH_TRACE], key=lambda m: m["part"])
-            if not parts:
-                raise self._fail("the search result has a trace but no /search/trace message arrived")
-            expect = 0
-            cols: dict[str, list[Any]] = {}
-            for i, p in enumerate(parts):
-                if p["part"] != i or p["first_event"] != expect:
-                    raise self._fail(f"trace part {p['part']} starts at event {p['first_event']}, expected part {i} at {expect}")
-                expect += p["n_events"]
-                for name, arr in p["columns"].items():
-                    cols.setdefault(name, []).append(decode_array(arr))
-            merged = {}
-            for k, v in cols.items():
-                m = v[0] if len(v) == 1 else np.concatenate(v)
-                m.setflags(write=False)
-                merged[k] = m
-            trace = SearchTrace(**merged)
-        sr_fields = {k: decode(v) for k, v in sr_b.items() if k not in ("run_id", "has_trace")}
-        search = SearchResult(**sr_fields, runtime_s=decode(tim["search_runtime_s"]), trace=trace)
-
-        names = cfg["approaches"]
-        trajs = {m["index"]: m for m in self.msgs[S.TOPIC_TRAJECTORY]}
-        mets = {m["index"]: m for m in self.msgs[S.TOPIC_METRICS]}
-        verdicts: dict[int, dict[tuple[str, bool], Any]] = {}
-        for m in self.msgs[S.TOPIC_VERDICT]:
-            verdicts.setdefault(m["index"], {})[(m["validator"], m["safety"])] = decode(m["verdict"])
-        approaches = []
-        for i, name in enumerate(names):
-            if i not in trajs or i not in mets:
-                raise self._fail(f"approach {i} ({name}) lacks its trajectory or metrics")
-            t = trajs[i]
-            extra = {k: decode(v) for k, v in t.get("extra", {}).items()}
-            approaches.append(ApproachRecord(decode(t["trajectory"]), decode(mets[i]["metrics"]),
-                                             verdicts.get(i, {}), **extra))
-        extra = {k: decode(v) for k, v in cfg.get("extra", {}).items()}
-        return Run(
-            run_id=cfg["run_id"],
-            env=env,
-            start=decode(cfg["start"]),
-            goal=decode(cfg["goal"]),
-            algorithm=cfg["algorithm"],
-            weights=decode(cfg["weights"]),
-            risk=cfg["risk"],
-            search=search,
-            approaches=tuple(approaches),
-            versions=decode(cfg["versions"]),
-            config=decode(cfg["config"]),
-            timing=decode(tim["timing"]),
-            **extra,
-        )
-
-
 def _scan(path: str, *, on_truncated: str, only: str | None = None, ids_only: bool = False,
           encoded: bool = False, preverify: bool = True) -> Iterator[Any]:
     """Stream the archive in file order, yielding each whole run (or only its id).
@@ -617,15 +507,7 @@ def _scan(path: str, *, on_truncated: str, only: str | None = None, ids_only: bo
 
 def _body(path: str, ev: Msg) -> dict[str, Any]:
     """A message's JSON object (ArchiveError naming the run and chunk if it is not one)."""
-    try:
-        body = json.loads(ev.data)
-    except (UnicodeDecodeError, json.JSONDecodeError) as exc:
-        raise ArchiveError(f"{path}: run {ev.run_id}: corrupt {ev.topic} message (chunk at byte {ev.offset}): "
-                           f"{exc}") from None
-    if not isinstance(body, dict):
-        raise ArchiveError(f"{path}: run {ev.run_id}: a {ev.topic} message that is not a JSON object "
-                           f"(chunk at byte {ev.offset})")
-    return body
+    return message_body(path, ev.run_id, ev.topic, ev.offset, ev.data)
 
 
 def _summarise(summ: dict[str, Any], topic: str, body: dict[str, Any]) -> None:
@@ -775,16 +657,6 @@ def read_run_facts(path: str | os.PathLike) -> list[RunFacts] | None:
             raise CorruptArchive(path, f"its `run` record's summary is not readable: {exc}", offset=offset,
                                  kind="run", run_id=fields["run_id"], run_index=int(fields["run_index"])) from None
     return out
-
-
-def decode_messages(path: str, run_id: str, run_index: int, messages: Iterable[tuple[str, bytes]]) -> Any:
-    """The ``Run`` of one run's archived ``(topic, payload)`` messages (the view layer skipped); ArchiveError if
-    they do not make one."""
-    b = _RunBuilder(path, run_id, run_index)
-    for topic, data in messages:
-        if not is_view_topic(topic):
-            b.add(topic, _body(path, Msg(0, 0, topic, run_id, run_index, 0, data)))
-    return b.build()
 
 
 def with_summary(enc: EncodedRun, path: str = "") -> EncodedRun:

@@ -40,6 +40,7 @@ from . import schema as S
 from .errors import ArchiveError, CorruptArchive
 from .foxglove_view import VIEW_ENCODING, VIEW_SCHEMAS, is_view_topic, view_schema_name
 from .mcapfile import MAGIC, RecordWalker, Reporter, Short, read_tail, verify_data_crc
+from .runbuild import decode_messages
 from .summaries import SUMMARY_FIELD, summary_mismatch
 
 __all__ = ["READABLE_FORMATS", "seal", "unseal", "ArchiveWalk", "verify_archive", "check_archive", "ArchiveCheck",
@@ -565,8 +566,6 @@ class _SummaryCheck:
             plan = any(m.topic == S.TOPIC_CONFIG for m in msgs)  # a flight has no summary
             if not plan or (version or 0) < 5 and SUMMARY_FIELD not in ev.metadata:
                 return
-            from .archive import decode_messages  # the reader, which imports this module
-
             try:
                 run = decode_messages(self.path, ev.run_id, ev.run_index, [(m.topic, m.data) for m in msgs])
             except ArchiveError as exc:
