@@ -13,7 +13,6 @@ from typing import Any
 from . import schema
 from .archive import ArchiveWriter, RunNotFound, list_runs, read_campaign, read_run, read_runs, write_runs
 from .equality import run_differences, runs_equal
-from .flights import FlightRun, flights_equal, make_flight_run, read_flights, write_flights
 from .errors import ArchiveError, CorruptArchive, TruncatedArchive, TruncatedArchiveWarning
 from .integrity import ArchiveCheck, check_archive, verify_archive
 from .screenshot import ScreenshotError, graphics_available, screenshot_rrd
@@ -24,6 +23,9 @@ _LAZY = {
     "log_run": "rerun_log", "default_blueprint": "rerun_log",
     "record_run": "record", "save_rrd": "record", "stream_run": "record", "LiveStream": "record",
     "log_flight": "flight_log", "record_flight": "flight_log", "save_flight_rrd": "flight_log", "stream_flight": "flight_log",
+    # flights import planners (and numba): not for the readers of run archives
+    "FlightRun": "flights", "flights_equal": "flights", "make_flight_run": "flights", "read_flights": "flights",
+    "write_flights": "flights",
 }
 
 __all__ = [

@@ -162,14 +162,16 @@ def _panels(n: int, draw: Callable[[Any, int], bool], *, title: str, handles: Ca
             sharey: bool) -> Any:
     """A figure of ``n`` panels (2 per row), ``draw(ax, i)`` filling panel ``i``, one legend below them all;
     a figure without any data says ``no_data`` instead."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    # The object-oriented API on the Agg canvas, not pyplot: the same pixels, without importing pyplot's
+    # figure manager (a report's charts are drawn in a fresh process; pyplot adds 0.15 s to its start)
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
 
     rows, cols = (n + 1) // 2 if n > 1 else 1, 2 if n > 1 else 1
     width = 7.5 if n == 1 else 12.0
-    fig, axes = plt.subplots(rows, cols, figsize=(width, 3.2 * rows + 1.3), squeeze=False, sharey=sharey)
+    fig = Figure(figsize=(width, 3.2 * rows + 1.3))
+    FigureCanvasAgg(fig)
+    axes = fig.subplots(rows, cols, squeeze=False, sharey=sharey)
     drawn = False
     for i, ax in enumerate(axes.flat[:n]):
         drawn |= draw(ax, i)
@@ -239,9 +241,7 @@ def value_figure(names: list[str], panels: list[tuple[str, str, dict[str, dict[s
 
 def save_figure(fig: Any, path: str | os.PathLike, *, dpi: int = 110) -> None:
     """Write a figure of :func:`success_figure` to a PNG and release it."""
-    import matplotlib.pyplot as plt
-
     try:
         fig.savefig(path, dpi=dpi)
     finally:
-        plt.close(fig)
+        fig.clear()  # not a pyplot figure: nothing to close, its memory goes with it

@@ -19,18 +19,28 @@ import math
 import os
 from collections import defaultdict
 from pathlib import Path
-from typing import Any, Iterable
+from typing import TYPE_CHECKING, Any, Iterable
 
 import numpy as np
 
-from planners.unknown_campaign import FlightRun
-
 from .charts import save_figure, success_figure, value_figure
-from .flights import encode_flight, read_flight_runs
 from .stats import rate
+
+if TYPE_CHECKING:
+    from planners.unknown_campaign import FlightRun
 
 __all__ = ["encode_flight", "read_flight_runs", "flight_campaign_report", "flight_campaign_markdown",
            "write_flight_campaign_report", "is_flight_campaign"]
+
+
+def __getattr__(name: str) -> Any:
+    # uavlog.flights imports planners (and numba): only for a campaign in unknown terrain, so that
+    # `report` of a plan campaign, which asks is_flight_campaign first, does not import it
+    if name in ("encode_flight", "read_flight_runs"):
+        from . import flights
+
+        return getattr(flights, name)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 
 
 def is_flight_campaign(config: dict | None) -> bool:

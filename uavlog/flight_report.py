@@ -18,7 +18,6 @@ from typing import Any
 
 import numpy as np
 
-from planners.flight import run_flights
 from uavlog.stats import rate
 
 __all__ = ["FlightTally", "flight_markdown", "flight_chart"]
@@ -38,6 +37,8 @@ class FlightTally:
         self.limits: dict[str, float] | None = None
 
     def add(self, group: str, run: Any) -> None:
+        from planners.flight import run_flights  # here: a report from the runs' summaries never imports planners
+
         flights = run_flights(run)
         if not flights:
             return

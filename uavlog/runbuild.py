@@ -8,11 +8,6 @@ from typing import Any
 
 import numpy as np
 
-from planners.grid import Environment
-from planners.run import ApproachRecord, Run
-from planners.search_result import SearchResult
-from planners.trace import SearchTrace
-
 from . import schema as S
 from .codec import CodecError, decode, decode_array
 from .errors import ArchiveError
@@ -60,6 +55,12 @@ class RunBuilder:
             raise self._fail(f"cannot rebuild the run: {type(exc).__name__}: {exc}") from None
 
     def _build(self) -> Any:
+        # planners (and numba with it) only when a run is rebuilt: summary readers never pay for it
+        from planners.grid import Environment
+        from planners.run import ApproachRecord, Run
+        from planners.search_result import SearchResult
+        from planners.trace import SearchTrace
+
         end = self._one(S.TOPIC_END)
         counts = end.get("counts", {})
         for topic in S.TOPICS:
