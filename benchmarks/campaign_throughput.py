@@ -47,6 +47,7 @@ def main(argv=None) -> int:
     workers = args.workers or default_workers()
     with tempfile.TemporaryDirectory() as tmp:
         path = Path(args.keep) if args.keep else Path(tmp) / "campaign.mcap"
+        path.unlink(missing_ok=True)  # a fresh campaign (uavplan campaign refuses to overwrite without --resume)
         camp = campaign_with_report(path, cfg, workers)
         wall = camp["campaign_s"]
         prog = argparse.Namespace(done=len(list_runs(path)))
