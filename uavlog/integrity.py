@@ -40,7 +40,7 @@ from . import schema as S
 from .errors import ArchiveError, CorruptArchive
 from .foxglove_view import VIEW_ENCODING, VIEW_SCHEMAS, is_view_topic, view_schema_name
 from .mcapfile import MAGIC, RecordWalker, Reporter, Short, read_tail, verify_data_crc
-from .runbuild import decode_messages
+from .runbuild import RunBuilder, message_body
 from .summaries import SUMMARY_FIELD, summary_mismatch
 
 __all__ = ["READABLE_FORMATS", "seal", "unseal", "ArchiveWalk", "verify_archive", "check_archive", "ArchiveCheck",
@@ -550,7 +550,11 @@ class ArchiveCheck:
 
 
 class _SummaryCheck:
-    """Cross-checks each verified run's stored summary (format 5) against the run decoded from its messages."""
+    """Cross-checks each verified run's stored summary (format 5) against the run's messages, decoded
+    (:meth:`uavlog.runbuild.RunBuilder.facts_view`: the figures a summary holds, without the trace,
+    the view layer or the arrays it does not need)."""
+
+    _SKIP = (S.TOPIC_SEARCH_TRACE, S.TOPIC_TIMING)
 
     def __init__(self, path: str, report: Reporter) -> None:
         self.path, self.report = path, report
@@ -560,19 +564,23 @@ class _SummaryCheck:
         if isinstance(ev, Msg):
             if self.msgs and self.msgs[0].run_id != ev.run_id:
                 self.msgs = []
-            self.msgs.append(ev)
+            if ev.topic not in self._SKIP and not is_view_topic(ev.topic):
+                self.msgs.append(ev)
         elif isinstance(ev, RunVerified):
             msgs, self.msgs = [m for m in self.msgs if m.run_id == ev.run_id], []
             plan = any(m.topic == S.TOPIC_CONFIG for m in msgs)  # a flight has no summary
             if not plan or (version or 0) < 5 and SUMMARY_FIELD not in ev.metadata:
                 return
             try:
-                run = decode_messages(self.path, ev.run_id, ev.run_index, [(m.topic, m.data) for m in msgs])
+                b = RunBuilder(self.path, ev.run_id, ev.run_index)
+                for m in msgs:
+                    b.add(m.topic, message_body(self.path, m.run_id, m.topic, m.offset, m.data))
+                view = b.facts_view()
             except ArchiveError as exc:
                 self.report(CorruptArchive(self.path, f"its messages do not decode: {exc}", offset=ev.offset,
                                            kind="run", run_id=ev.run_id, run_index=ev.run_index))
                 return
-            bad = summary_mismatch(ev.metadata.get(SUMMARY_FIELD), run)
+            bad = summary_mismatch(ev.metadata.get(SUMMARY_FIELD), view)
             if bad:
                 self.report(CorruptArchive(self.path, f"its `run` metadata record {bad}", offset=ev.offset,
                                            kind="summary", run_id=ev.run_id, run_index=ev.run_index))
@@ -583,9 +591,9 @@ def check_archive(path: str | os.PathLike) -> ArchiveCheck:
 
     Beyond what the readers refuse, this goes on after a problem where the file's
     structure allows (a damaged chunk, a run whose record disagrees) to report the rest.
-    Each run of a format-5 archive is decoded and its stored summary
-    (:mod:`uavlog.summaries`) compared with the one its messages give; a difference is a
-    problem (kind ``summary``), since ``report`` and ``diff`` answer from the summaries.
+    Each run of a format-5 archive has its stored summary (:mod:`uavlog.summaries`)
+    compared with the one its decoded messages give; a difference is a problem (kind
+    ``summary``), since ``report`` and ``diff`` answer from the summaries.
     """
     path = os.fspath(path)
     f, size = open_archive(path)

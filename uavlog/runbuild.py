@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 from collections.abc import Iterable
+from types import SimpleNamespace
 from typing import Any
 
 import numpy as np
@@ -45,14 +46,52 @@ class RunBuilder:
         return m[0]
 
     def build(self) -> Any:
+        return self._guard(self._build, "cannot rebuild the run")
+
+    def facts_view(self) -> Any:
+        """What :func:`uavlog.summaries.run_facts` reads of the run, decoded from its messages without
+        rebuilding it (no ``Trajectory``, no verdict arrays, no trace): ``check`` cross-checks each stored
+        summary against it, in a fraction of a full decode. ArchiveError if the messages lack a part."""
+        return self._guard(self._facts_view, "cannot read the run's summary figures")
+
+    def _guard(self, make: Any, what: str) -> Any:
         try:
-            return self._build()
+            return make()
         except CodecError as exc:
             raise self._fail(str(exc)) from None
         except ArchiveError:
             raise
-        except Exception as exc:  # a record class refused the decoded values
-            raise self._fail(f"cannot rebuild the run: {type(exc).__name__}: {exc}") from None
+        except Exception as exc:  # a record class refused the decoded values, or a part is missing
+            raise self._fail(f"{what}: {type(exc).__name__}: {exc}") from None
+
+    def _facts_view(self) -> Any:
+        ns = SimpleNamespace
+        cfg = self._one(S.TOPIC_CONFIG)
+        env_b = self._one(S.TOPIC_ENVIRONMENT)
+        sr = self._one(S.TOPIC_SEARCH_RESULT)
+        elevation = decode_array(env_b["elevation"])
+        env = ns(elevation=elevation, shape=elevation.shape, altitude=decode(env_b["altitude"]),
+                 buffer=decode(env_b["buffer"]))
+        search = ns(found=decode(sr["found"]), expanded=decode(sr["expanded"]), length=decode(sr["length"]))
+        trajs = {m["index"]: m for m in self.msgs[S.TOPIC_TRAJECTORY]}
+        mets = {m["index"]: m["metrics"]["fields"] for m in self.msgs[S.TOPIC_METRICS]}
+        verdicts: dict[int, dict[tuple[str, bool], Any]] = {}
+        for m in self.msgs[S.TOPIC_VERDICT]:
+            f = m["verdict"]["fields"]
+            verdicts.setdefault(m["index"], {})[(m["validator"], m["safety"])] = ns(ok=decode(f["ok"]),
+                                                                                   clearance=decode(f["clearance"]))
+        approaches = []
+        for i, _ in enumerate(cfg["approaches"]):
+            t, m = trajs[i], mets[i]
+            tf = t["trajectory"]["fields"]
+            approaches.append(ns(
+                trajectory=ns(label=t["approach"], iterations=decode(tf["iterations"]), converged=decode(tf["converged"])),
+                metrics=ns(**{k: decode(m[k]) for k in ("length", "max_curvature", "total_heading_change",
+                                                        "max_deviation")}),
+                verdicts=verdicts.get(i, {})))
+        return ns(run_id=cfg["run_id"], config=decode(cfg["config"]), env=env, start=decode(cfg["start"]),
+                  goal=decode(cfg["goal"]), algorithm=cfg["algorithm"], risk=cfg["risk"], search=search,
+                  approaches=tuple(approaches))
 
     def _build(self) -> Any:
         # planners (and numba with it) only when a run is rebuilt: summary readers never pay for it

@@ -274,3 +274,31 @@ def test_direct_record_parsers_agree_with_the_stream_parser(campaigns):
         refused += got is None
         assert got == want, (op, body[:40])
     assert 100 < refused < len(cases) - len(bodies)  # both outcomes were exercised
+
+
+def test_checks_light_decode_gives_the_facts_of_the_rebuilt_run(campaigns, tmp_path):
+    """check compares summaries with RunBuilder.facts_view (no Trajectory, no arrays but the raster):
+    it must give exactly the facts of the fully rebuilt run, traced and view-layer runs included."""
+    from uavlog.integrity import ArchiveWalk, Msg, RunVerified, open_archive
+    from uavlog.runbuild import RunBuilder, message_body
+
+    _, a, b, mixed = campaigns
+    extra = uavlog.write_runs(tmp_path / "traced.mcap", [fixed_run(20, 3, "phi_star", True), unreachable_run()],
+                              view=True)
+    seen = 0
+    for path in (a, b, mixed, extra):
+        full = {r.run_id: run_facts(r) for r in read_runs(path)}
+        f, size = open_archive(str(path))
+        with f:
+            builder = None
+            for ev in ArchiveWalk(str(path), f, size):
+                if isinstance(ev, Msg):
+                    if builder is None:
+                        builder = RunBuilder(str(path), ev.run_id, ev.run_index)
+                    if not ev.topic.startswith("/view/"):
+                        builder.add(ev.topic, message_body(str(path), ev.run_id, ev.topic, ev.offset, ev.data))
+                elif isinstance(ev, RunVerified):
+                    assert run_facts(builder.facts_view()) == full[ev.run_id]
+                    seen += 1
+                    builder = None
+    assert seen == 16 + 16 + 3 + 2
