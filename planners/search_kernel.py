@@ -92,6 +92,64 @@ def _sift_down(heap, pos, i, n, fkey, hkey):
     pos[node] = i
 
 
+# ------------------------------------------------------------- the search's heap
+# A 4-ary heap whose entries carry their keys: position i holds cell ``hcell[i]`` with
+# ``(hf[i], hh[i])`` = (f, h), so a comparison reads the heap's own contiguous arrays
+# instead of two per-cell arrays at scattered cells, and the four children of i
+# (4i+1 .. 4i+4) are adjacent. Entries are ordered on (f, h, cell) — a strict total
+# order, so the pops (and every search result) are those of any other correct heap.
+@njit(cache=True, nogil=True, error_model="numpy")
+def _key_less(fa, ha, a, fb, hb, b):
+    """Whether entry ``(fa, ha, a)`` comes before ``(fb, hb, b)``: on f, then h, then the cell."""
+    if fa != fb:
+        return fa < fb
+    if ha != hb:
+        return ha < hb
+    return a < b
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
+def _heap_put(hcell, hf, hh, pos, i, c, f, hv):
+    hcell[i] = c
+    hf[i] = f
+    hh[i] = hv
+    pos[c] = i
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
+def _heap_up(hcell, hf, hh, pos, i, c, f, hv):
+    """Place cell ``c`` with key ``(f, hv)`` at position ``i`` (a hole) and move it up."""
+    while i > 0:
+        p = (i - 1) >> 2
+        if not _key_less(f, hv, c, hf[p], hh[p], hcell[p]):
+            break
+        _heap_put(hcell, hf, hh, pos, i, hcell[p], hf[p], hh[p])
+        i = p
+    _heap_put(hcell, hf, hh, pos, i, c, f, hv)
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
+def _heap_down(hcell, hf, hh, pos, n):
+    """Fill the hole at the root of a heap of ``n`` entries with its entry ``n`` (the old last one)."""
+    c = hcell[n]
+    f = hf[n]
+    hv = hh[n]
+    i = 0
+    while True:
+        b = 4 * i + 1
+        if b >= n:
+            break
+        last = b + 4 if b + 4 <= n else n
+        for j in range(b + 1, last):
+            if _key_less(hf[j], hh[j], hcell[j], hf[b], hh[b], hcell[b]):
+                b = j
+        if not _key_less(hf[b], hh[b], hcell[b], f, hv, c):
+            break
+        _heap_put(hcell, hf, hh, pos, i, hcell[b], hf[b], hh[b])
+        i = b
+    _heap_put(hcell, hf, hh, pos, i, c, f, hv)
+
+
 # ---------------------------------------------------------------------------- trace
 @njit(cache=True, nogil=True, error_model="numpy")
 def _emit(ibuf, fbuf, n, step, kind, cell, par, g, f, w):
@@ -364,16 +422,17 @@ def _update_bounds(s, start, parent, closed, bnd, wnd, passable, w, h, ang):
 def new_workspace(n_cells):
     """Per-cell work arrays for :func:`search`, in the clean state it expects and leaves.
 
-    ``(g, fkey, hkey, parent, closed, pos, heap, bnd, wnd, touched)`` (``bnd``/``wnd``:
-    Phi*'s bounds, see :func:`_update_bounds`). A search resets only the cells it
-    touched before returning, so reusing a workspace across searches on grids of one
-    size saves allocating and filling ~60 bytes per cell each time.
+    ``(g, parent, closed, pos, hcell, hf, hh, bnd, wnd, touched)``: per cell its g, parent,
+    closed flag and heap position (-1: none); the heap's entries (cell, f, h; see
+    :func:`_heap_up`); ``bnd``/``wnd``: Phi*'s bounds, see :func:`_update_bounds`. A
+    search resets only the cells it touched before returning, so reusing a workspace
+    across searches on grids of one size saves allocating and filling ~60 bytes per
+    cell each time.
     """
     return (
-        np.full(n_cells, np.inf), np.full(n_cells, np.inf), np.empty(n_cells),
-        np.full(n_cells, -1, dtype=np.int32), np.zeros(n_cells, dtype=np.bool_),
-        np.full(n_cells, -1, dtype=np.int32), np.empty(n_cells, dtype=np.int32),
-        np.empty((n_cells, 4), dtype=np.int32), np.empty((n_cells, 2), dtype=np.int16),
+        np.full(n_cells, np.inf), np.full(n_cells, -1, dtype=np.int32), np.zeros(n_cells, dtype=np.bool_),
+        np.full(n_cells, -1, dtype=np.int32), np.empty(n_cells, dtype=np.int32), np.empty(n_cells),
+        np.empty(n_cells), np.empty((n_cells, 4), dtype=np.int32), np.empty((n_cells, 2), dtype=np.int16),
         np.empty(n_cells, dtype=np.int32),
     )
 
@@ -467,12 +526,11 @@ def _extract_path(parent, start, goal, w):
 
 
 @njit(cache=True, nogil=True, inline="always", error_model="numpy")
-def _reset_workspace(touched, n_touched, g, fkey, parent, closed, pos):
-    """Leave the workspace clean: only the touched cells changed (bnd, wnd, hkey, heap need no reset)."""
+def _reset_workspace(touched, n_touched, g, parent, closed, pos):
+    """Leave the workspace clean: only the touched cells changed (bnd, wnd and the heap need no reset)."""
     for i in range(n_touched):
         c = touched[i]
         g[c] = np.inf
-        fkey[c] = np.inf
         parent[c] = -1
         closed[c] = False
         pos[c] = -1
@@ -481,7 +539,7 @@ def _reset_workspace(touched, n_touched, g, fkey, parent, closed, pos):
 # ----------------------------------------------------------------------- the search
 @njit(cache=True, nogil=True, error_model="numpy")
 def search(passable, risk, sx, sy, gx, gy, kg, kh, ke, risk_mode, algo, trace,
-           g, fkey, hkey, parent, closed, pos, heap, bnd, wnd, touched):
+           g, parent, closed, pos, hcell, hf, hh, bnd, wnd, touched):
     """Best-first search from (sx, sy) to (gx, gy) on cell centres.
 
     The per-cell arrays come from :func:`new_workspace` (clean) and are clean again on
@@ -516,23 +574,24 @@ def search(passable, risk, sx, sy, gx, gy, kg, kh, ke, risk_mode, algo, trace,
     g[start] = 0.0
     parent[start] = start
     hs = math.sqrt(float((gx - sx) ** 2 + (gy - sy) ** 2))
-    hkey[start] = hs
-    fkey[start] = kh * hs + (ke * risk[sy, sx] if risk_mode == NODE_RISK else 0.0)
-    heap[0] = start
+    fs = kh * hs + (ke * risk[sy, sx] if risk_mode == NODE_RISK else 0.0)
+    hcell[0] = start
+    hf[0] = fs
+    hh[0] = hs
     pos[start] = 0
     n_heap = 1
     if trace:
-        ibuf, fbuf, n_ev = _emit(ibuf, fbuf, n_ev, 0, PUSH, start, start, 0.0, fkey[start], w)
-        ibuf, fbuf, n_ev = _emit(ibuf, fbuf, n_ev, 0, PARENT, start, start, 0.0, fkey[start], w)
+        ibuf, fbuf, n_ev = _emit(ibuf, fbuf, n_ev, 0, PUSH, start, start, 0.0, fs, w)
+        ibuf, fbuf, n_ev = _emit(ibuf, fbuf, n_ev, 0, PARENT, start, start, 0.0, fs, w)
 
     while n_heap > 0:
-        s = heap[0]
+        s = hcell[0]
+        fs = hf[0]  # the popped key
+        hs = hh[0]
         n_heap -= 1
         pos[s] = -1
         if n_heap > 0:
-            heap[0] = heap[n_heap]
-            pos[heap[0]] = 0
-            _sift_down(heap, pos, 0, n_heap, fkey, hkey)
+            _heap_down(hcell, hf, hh, pos, n_heap)
         expanded += 1
         step = expanded
 
@@ -553,23 +612,21 @@ def search(passable, risk, sx, sy, gx, gy, kg, kh, ke, risk_mode, algo, trace,
                         los_checks, trace, step, ibuf, fbuf, n_ev)
                 g[s] = best
                 parent[s] = best_t
-                fkey[s] = best + kh * hkey[s] + (ke * risk[s // w, s % w] if risk_mode == NODE_RISK else 0.0)
+                fs = best + kh * hs + (ke * risk[s // w, s % w] if risk_mode == NODE_RISK else 0.0)
                 if trace:
-                    ibuf, fbuf, n_ev = _emit(ibuf, fbuf, n_ev, step, PARENT, s, best_t, g[s], fkey[s], w)
-                if risk_mode == SEGMENT_RISK and n_heap > 0 and _less(heap[0], s, fkey, hkey):
+                    ibuf, fbuf, n_ev = _emit(ibuf, fbuf, n_ev, step, PARENT, s, best_t, g[s], fs, w)
+                if risk_mode == SEGMENT_RISK and n_heap > 0 and _key_less(hf[0], hh[0], hcell[0], fs, hs, s):
                     # The repaired g can be far above the assumed one; expanding s anyway
                     # would close it before open nodes that offer it a cheaper parent,
                     # for good. Back into the open list, its parent now confirmed.
-                    heap[n_heap] = s
-                    pos[s] = n_heap
+                    _heap_up(hcell, hf, hh, pos, n_heap, s, fs, hs)
                     n_heap += 1
-                    _sift_up(heap, pos, n_heap - 1, fkey, hkey)
                     expanded -= 1  # popped, not expanded
                     continue
 
         closed[s] = True
         if trace:
-            ibuf, fbuf, n_ev = _emit(ibuf, fbuf, n_ev, step, EXPAND, s, parent[s], g[s], fkey[s], w)
+            ibuf, fbuf, n_ev = _emit(ibuf, fbuf, n_ev, step, EXPAND, s, parent[s], g[s], fs, w)
         if s == goal:
             found = True
             break
@@ -593,9 +650,9 @@ def search(passable, risk, sx, sy, gx, gy, kg, kh, ke, risk_mode, algo, trace,
                 continue
             if k >= 4 and (flat[s + _DX[k]] == 0 or flat[s + _DY[k] * w] == 0):
                 continue
-            if g[t] == np.inf:
-                # first visit: H is fixed per cell; remember the cell for the reset
-                hkey[t] = math.sqrt(float((gx - nx) ** 2 + (gy - ny) ** 2))
+            gt = g[t]
+            if gt == np.inf:
+                # first visit: remember the cell for the reset
                 touched[n_touched] = t
                 n_touched += 1
 
@@ -622,7 +679,7 @@ def search(passable, risk, sx, sy, gx, gy, kg, kh, ke, risk_mode, algo, trace,
                 try_path2 = (algo == BASIC_THETA and ps != s) or (algo == PHI_STAR and s != start)
             if try_path2:
                 g2 = g[ps] + _edge_cost(risk, risk_mode, psx, psy, nx, ny, kg, ke)
-                if g2 >= g[t] and g1 >= g[t]:
+                if g2 >= gt and g1 >= gt:
                     continue
                 if risk_mode == SEGMENT_RISK and _clearly_less(g1, g2):
                     # The published rule takes path 2 whenever it is visible, which is
@@ -644,22 +701,23 @@ def search(passable, risk, sx, sy, gx, gy, kg, kh, ke, risk_mode, algo, trace,
                     new_g = g2
                 elif algo == PHI_STAR:
                     guard_rejects += 1
-            if new_g < g[t]:
+            if new_g < gt:
                 g[t] = new_g
                 parent[t] = cand
-                fkey[t] = new_g + kh * hkey[t] + (ke * risk[ny, nx] if risk_mode == NODE_RISK else 0.0)
-                if pos[t] < 0:
-                    heap[n_heap] = t
-                    pos[t] = n_heap
+                i = pos[t]
+                if i < 0:  # not open: first visit (an unvisited cell's g is inf), H is fixed per cell
+                    ht = math.sqrt(float((gx - nx) ** 2 + (gy - ny) ** 2))
+                    i = n_heap
                     n_heap += 1
-                    _sift_up(heap, pos, n_heap - 1, fkey, hkey)
                     kind = PUSH
                 else:
-                    _sift_up(heap, pos, pos[t], fkey, hkey)
+                    ht = hh[i]
                     kind = UPDATE
+                ft = new_g + kh * ht + (ke * risk[ny, nx] if risk_mode == NODE_RISK else 0.0)
+                _heap_up(hcell, hf, hh, pos, i, t, ft, ht)
                 if trace:
-                    ibuf, fbuf, n_ev = _emit(ibuf, fbuf, n_ev, step, kind, t, cand, new_g, fkey[t], w)
-                    ibuf, fbuf, n_ev = _emit(ibuf, fbuf, n_ev, step, PARENT, t, cand, new_g, fkey[t], w)
+                    ibuf, fbuf, n_ev = _emit(ibuf, fbuf, n_ev, step, kind, t, cand, new_g, ft, w)
+                    ibuf, fbuf, n_ev = _emit(ibuf, fbuf, n_ev, step, PARENT, t, cand, new_g, ft, w)
 
     if found:
         path = _extract_path(parent, start, goal, w)
@@ -667,5 +725,5 @@ def search(passable, risk, sx, sy, gx, gy, kg, kh, ke, risk_mode, algo, trace,
     else:
         path = np.empty((0, 2), dtype=np.int64)
         g_goal = np.inf
-    _reset_workspace(touched, n_touched, g, fkey, parent, closed, pos)
+    _reset_workspace(touched, n_touched, g, parent, closed, pos)
     return found, path, g_goal, expanded, los_checks, guard_rejects, ibuf, fbuf, n_ev
