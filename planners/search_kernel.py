@@ -151,15 +151,39 @@ def _heap_down(hcell, hf, hh, pos, n):
 
 
 # ---------------------------------------------------------------------------- trace
+#: The most events one step of :func:`search` writes: Lazy Theta*'s check of the
+#: assumed parent (1), its repair's checks through up to 8 closed neighbours' parents (8)
+#: and the new parent (1); the expansion (1); per neighbour (8) a line-of-sight check
+#: and a push or update with its parent (3).
+_STEP_EVENTS = 1 + 8 + 1 + 1 + 8 * 3
+
+
 @njit(cache=True, nogil=True, error_model="numpy")
-def _emit(ibuf, fbuf, n, step, kind, cell, par, g, f, w):
+def _trace_room(ibuf, fbuf, n, need):
+    """The buffers holding rows ``0..n-1``, grown (doubled) until ``need`` more rows fit."""
+    cap = ibuf.shape[0]
+    if n + need <= cap:
+        return ibuf, fbuf
+    while cap < n + need:
+        cap *= 2
+    nb_i = np.empty((cap, 6), dtype=np.int64)
+    nb_f = np.empty((cap, 2), dtype=np.float64)
+    nb_i[:n] = ibuf[:n]
+    nb_f[:n] = fbuf[:n]
+    return nb_i, nb_f
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
+def _record(ibuf, fbuf, n, step, kind, cell, par, g, f, w):
+    """Write event ``n`` into buffers that have room for it (:func:`_trace_room`); returns ``n + 1``.
+
+    The search reserves a step's room once, before the step: it writes its events
+    through this, which never replaces the buffers — reassigning them at every event
+    costs the untraced search (numba's reference counting of the loop's buffer
+    variables) about a third of its time.
+    """
     if n >= ibuf.shape[0]:
-        nb_i = np.empty((ibuf.shape[0] * 2, 6), dtype=np.int64)
-        nb_f = np.empty((fbuf.shape[0] * 2, 2), dtype=np.float64)
-        nb_i[:n] = ibuf[:n]
-        nb_f[:n] = fbuf[:n]
-        ibuf = nb_i
-        fbuf = nb_f
+        raise IndexError("search trace: event buffer overrun")
     ibuf[n, 0] = step
     ibuf[n, 1] = kind
     ibuf[n, 2] = cell % w
@@ -172,7 +196,14 @@ def _emit(ibuf, fbuf, n, step, kind, cell, par, g, f, w):
         ibuf[n, 5] = -1
     fbuf[n, 0] = g
     fbuf[n, 1] = f
-    return ibuf, fbuf, n + 1
+    return n + 1
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
+def _emit(ibuf, fbuf, n, step, kind, cell, par, g, f, w):
+    """Append event ``n``, growing the buffers if full; returns ``(ibuf, fbuf, n + 1)``."""
+    ibuf, fbuf = _trace_room(ibuf, fbuf, n, 1)
+    return ibuf, fbuf, _record(ibuf, fbuf, n, step, kind, cell, par, g, f, w)
 
 
 # ------------------------------------------------------------------------ neighbours
@@ -480,7 +511,7 @@ def _repair_via_parents(s, p, best, best_t, passable, risk, risk_mode, w, kg, ke
     Without the triangle inequality one step from the best closed neighbour can cost
     far more than path 2 through a closed neighbour's parent: weigh those too (each
     parent once, a line of sight only where it would win). Returns ``(best, best_t,
-    los_checks, ibuf, fbuf, n_ev)``.
+    los_checks, n_ev)``; events go into the room :func:`search` reserved.
     """
     sxx = s % w
     syy = s // w
@@ -501,11 +532,11 @@ def _repair_via_parents(s, p, best, best_t, passable, risk, risk_mode, w, kg, ke
         los_checks += 1
         ok = los_kernel(passable, qx, qy, sxx, syy)
         if trace:
-            ibuf, fbuf, n_ev = _emit(ibuf, fbuf, n_ev, step, LOS_PASS if ok else LOS_FAIL, s, q, np.nan, np.nan, w)
+            n_ev = _record(ibuf, fbuf, n_ev, step, LOS_PASS if ok else LOS_FAIL, s, q, np.nan, np.nan, w)
         if ok:
             best = v
             best_t = q
-    return best, best_t, los_checks, ibuf, fbuf, n_ev
+    return best, best_t, los_checks, n_ev
 
 
 @njit(cache=True, nogil=True, inline="always", error_model="numpy")
@@ -554,6 +585,8 @@ def search(passable, risk, sx, sy, gx, gy, kg, kh, ke, risk_mode, algo, trace,
     nbrs = np.empty(8, dtype=np.int64)
     flat = passable.ravel()
     n_touched = 0
+    # The node-risk term of f, ke·E(t), is +0.0 when ke = 0 (risk is finite): skip reading E then.
+    node_risk = risk_mode == NODE_RISK and ke != 0.0
     step_straight = kg * 1.0
     step_diagonal = kg * math.sqrt(2.0)
     cap = 1024 if trace else 1
@@ -581,8 +614,8 @@ def search(passable, risk, sx, sy, gx, gy, kg, kh, ke, risk_mode, algo, trace,
     pos[start] = 0
     n_heap = 1
     if trace:
-        ibuf, fbuf, n_ev = _emit(ibuf, fbuf, n_ev, 0, PUSH, start, start, 0.0, fs, w)
-        ibuf, fbuf, n_ev = _emit(ibuf, fbuf, n_ev, 0, PARENT, start, start, 0.0, fs, w)
+        n_ev = _record(ibuf, fbuf, n_ev, 0, PUSH, start, start, 0.0, fs, w)
+        n_ev = _record(ibuf, fbuf, n_ev, 0, PARENT, start, start, 0.0, fs, w)
 
     while n_heap > 0:
         s = hcell[0]
@@ -594,6 +627,8 @@ def search(passable, risk, sx, sy, gx, gy, kg, kh, ke, risk_mode, algo, trace,
             _heap_down(hcell, hf, hh, pos, n_heap)
         expanded += 1
         step = expanded
+        if trace:
+            ibuf, fbuf = _trace_room(ibuf, fbuf, n_ev, _STEP_EVENTS)
 
         if algo == LAZY_THETA and parent[s] != s:
             # SetVertex: confirm the assumed line of sight, else repair from closed neighbours.
@@ -601,20 +636,20 @@ def search(passable, risk, sx, sy, gx, gy, kg, kh, ke, risk_mode, algo, trace,
             los_checks += 1
             ok = los_kernel(passable, p % w, p // w, s % w, s // w)
             if trace:
-                ibuf, fbuf, n_ev = _emit(ibuf, fbuf, n_ev, step, LOS_PASS if ok else LOS_FAIL, s, p, np.nan, np.nan, w)
+                n_ev = _record(ibuf, fbuf, n_ev, step, LOS_PASS if ok else LOS_FAIL, s, p, np.nan, np.nan, w)
             if not ok:
                 # SetVertex's repair: the best closed neighbour, or (segment risk) its parent
                 best, best_t, n_nb = _best_closed_neighbour(
                     s, flat, risk, risk_mode, w, h, kg, ke, step_straight, step_diagonal, g, closed, nbrs)
                 if risk_mode == SEGMENT_RISK:
-                    best, best_t, los_checks, ibuf, fbuf, n_ev = _repair_via_parents(
+                    best, best_t, los_checks, n_ev = _repair_via_parents(
                         s, p, best, best_t, passable, risk, risk_mode, w, kg, ke, g, parent, nbrs, n_nb,
                         los_checks, trace, step, ibuf, fbuf, n_ev)
                 g[s] = best
                 parent[s] = best_t
                 fs = best + kh * hs + (ke * risk[s // w, s % w] if risk_mode == NODE_RISK else 0.0)
                 if trace:
-                    ibuf, fbuf, n_ev = _emit(ibuf, fbuf, n_ev, step, PARENT, s, best_t, g[s], fs, w)
+                    n_ev = _record(ibuf, fbuf, n_ev, step, PARENT, s, best_t, g[s], fs, w)
                 if risk_mode == SEGMENT_RISK and n_heap > 0 and _key_less(hf[0], hh[0], hcell[0], fs, hs, s):
                     # The repaired g can be far above the assumed one; expanding s anyway
                     # would close it before open nodes that offer it a cheaper parent,
@@ -626,7 +661,7 @@ def search(passable, risk, sx, sy, gx, gy, kg, kh, ke, risk_mode, algo, trace,
 
         closed[s] = True
         if trace:
-            ibuf, fbuf, n_ev = _emit(ibuf, fbuf, n_ev, step, EXPAND, s, parent[s], g[s], fs, w)
+            n_ev = _record(ibuf, fbuf, n_ev, step, EXPAND, s, parent[s], g[s], fs, w)
         if s == goal:
             found = True
             break
@@ -638,12 +673,15 @@ def search(passable, risk, sx, sy, gx, gy, kg, kh, ke, risk_mode, algo, trace,
         ps = parent[s]
         psx = ps % w
         psy = ps // w
+        gs = g[s]  # neither s nor its parent (both closed) is updated below
+        gps = g[ps]
+        interior = 0 < sxx < w - 1 and 0 < syy < h - 1  # all eight neighbours inside the map
         for k in range(8):
             nx = sxx + _DX[k]
             ny = syy + _DY[k]
             # _can_step, not closed, not _cuts_corner, written out: numba's IR-level inlining
             # of the helper costs this loop 20-25 % (measured), so the hot loop keeps it inline
-            if nx < 0 or ny < 0 or nx >= w or ny >= h:
+            if not interior and (nx < 0 or ny < 0 or nx >= w or ny >= h):
                 continue
             t = s + _DX[k] + _DY[k] * w
             if flat[t] == 0 or closed[t]:
@@ -662,23 +700,23 @@ def search(passable, risk, sx, sy, gx, gy, kg, kh, ke, risk_mode, algo, trace,
             # result as checking first, with fewer checks).
             if algo == LAZY_THETA:  # path 2 assumed; SetVertex checks it at expansion
                 cand = ps
-                new_g = g[ps] + _edge_cost(risk, risk_mode, psx, psy, nx, ny, kg, ke)
+                new_g = gps + _edge_cost(risk, risk_mode, psx, psy, nx, ny, kg, ke)
                 if risk_mode == SEGMENT_RISK and ps != s:  # path 1 may be cheaper (see below)
-                    g1 = g[s] + _edge_cost(risk, risk_mode, sxx, syy, nx, ny, kg, ke)
+                    g1 = gs + _edge_cost(risk, risk_mode, sxx, syy, nx, ny, kg, ke)
                     if _clearly_less(g1, new_g):
                         cand = s
                         new_g = g1
                 try_path2 = False
             else:
                 if risk_mode == NODE_RISK:  # a neighbour step costs kg or kg·√2
-                    g1 = g[s] + (step_straight if k < 4 else step_diagonal)
+                    g1 = gs + (step_straight if k < 4 else step_diagonal)
                 else:
-                    g1 = g[s] + _edge_cost(risk, risk_mode, sxx, syy, nx, ny, kg, ke)
+                    g1 = gs + _edge_cost(risk, risk_mode, sxx, syy, nx, ny, kg, ke)
                 cand = s
                 new_g = g1
                 try_path2 = (algo == BASIC_THETA and ps != s) or (algo == PHI_STAR and s != start)
             if try_path2:
-                g2 = g[ps] + _edge_cost(risk, risk_mode, psx, psy, nx, ny, kg, ke)
+                g2 = gps + _edge_cost(risk, risk_mode, psx, psy, nx, ny, kg, ke)
                 if g2 >= gt and g1 >= gt:
                     continue
                 if risk_mode == SEGMENT_RISK and _clearly_less(g1, g2):
@@ -695,7 +733,7 @@ def search(passable, risk, sx, sy, gx, gy, kg, kh, ke, risk_mode, algo, trace,
                 los_checks += 1
                 ok = los_kernel(passable, psx, psy, nx, ny)
                 if trace:
-                    ibuf, fbuf, n_ev = _emit(ibuf, fbuf, n_ev, step, LOS_PASS if ok else LOS_FAIL, t, ps, np.nan, np.nan, w)
+                    n_ev = _record(ibuf, fbuf, n_ev, step, LOS_PASS if ok else LOS_FAIL, t, ps, np.nan, np.nan, w)
                 if ok:
                     cand = ps
                     new_g = g2
@@ -713,11 +751,11 @@ def search(passable, risk, sx, sy, gx, gy, kg, kh, ke, risk_mode, algo, trace,
                 else:
                     ht = hh[i]
                     kind = UPDATE
-                ft = new_g + kh * ht + (ke * risk[ny, nx] if risk_mode == NODE_RISK else 0.0)
+                ft = new_g + kh * ht + (ke * risk[ny, nx] if node_risk else 0.0)
                 _heap_up(hcell, hf, hh, pos, i, t, ft, ht)
                 if trace:
-                    ibuf, fbuf, n_ev = _emit(ibuf, fbuf, n_ev, step, kind, t, cand, new_g, ft, w)
-                    ibuf, fbuf, n_ev = _emit(ibuf, fbuf, n_ev, step, PARENT, t, cand, new_g, ft, w)
+                    n_ev = _record(ibuf, fbuf, n_ev, step, kind, t, cand, new_g, ft, w)
+                    n_ev = _record(ibuf, fbuf, n_ev, step, PARENT, t, cand, new_g, ft, w)
 
     if found:
         path = _extract_path(parent, start, goal, w)
