@@ -94,17 +94,30 @@ def segment_risk(risk: np.ndarray, x0: int, y0: int, x1: int, y1: int) -> float:
     return total * length
 
 
-def path_length(path: np.ndarray) -> float:
-    """Euclidean length of a k×2 waypoint array (summed in order, as the kernels do)."""
+@njit(cache=True, nogil=True, error_model="numpy")
+def _path_length(path) -> float:
     total = 0.0
-    for k in range(1, len(path)):
+    for k in range(1, path.shape[0]):
         total += math.sqrt(float((path[k, 0] - path[k - 1, 0]) ** 2 + (path[k, 1] - path[k - 1, 1]) ** 2))
     return total
 
 
+@njit(cache=True, nogil=True, error_model="numpy")
+def _path_risk(risk, path) -> float:
+    total = 0.0
+    for k in range(1, path.shape[0]):
+        total += segment_risk(risk, path[k - 1, 0], path[k - 1, 1], path[k, 0], path[k, 1])
+    return total
+
+
+def path_length(path: np.ndarray) -> float:
+    """Euclidean length of a k×2 waypoint array (summed in order, as the kernels do)."""
+    return float(_path_length(np.ascontiguousarray(path)))
+
+
 def path_risk(env, path: np.ndarray) -> float:
-    """∫ cell risk ds along the whole path."""
-    return float(sum(segment_risk(env.risk, int(a[0]), int(a[1]), int(b[0]), int(b[1])) for a, b in zip(path[:-1], path[1:])))
+    """∫ cell risk ds along the whole path (the segments' integrals summed in order)."""
+    return float(_path_risk(env.risk, np.ascontiguousarray(path)))
 
 
 def path_cost(env, path: np.ndarray, weights=DEFAULT_WEIGHTS, risk: str = "node") -> float:
