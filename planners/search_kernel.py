@@ -177,10 +177,10 @@ def _trace_room(ibuf, fbuf, n, need):
 def _record(ibuf, fbuf, n, step, kind, cell, par, g, f, w):
     """Write event ``n`` into buffers that have room for it (:func:`_trace_room`); returns ``n + 1``.
 
-    The search reserves a step's room once, before the step: it writes its events
-    through this, which never replaces the buffers — reassigning them at every event
-    costs the untraced search (numba's reference counting of the loop's buffer
-    variables) about a third of its time.
+    The search makes room before a step and writes the step's events through this,
+    which never replaces the buffers: reassigning them inside the search's loop (as
+    :func:`_emit` would, at every event) costs the untraced search about a third of its
+    time in numba's reference counting of the loop's buffer variables.
     """
     if n >= ibuf.shape[0]:
         raise IndexError("search trace: event buffer overrun")
@@ -350,6 +350,12 @@ def _update_bounds(s, start, parent, closed, bnd, wnd, passable, w, h, ang):
         # wholly on one side of the ray p→s bounds how far the ray may turn that way:
         # to its nearest corner. (The original's bound 0 is the case of a square
         # touching the vertex s; our nodes are centres, 0.5 away from any neighbour.)
+        # The corners' cross products with the ray are the centre's ± |rx| ± |ry|: a
+        # square within that of the ray has corners on both sides (or on it), no bound.
+        base = rx * (2 * by - py2) - ry * (2 * bx - px2)
+        reach = abs(rx) + abs(ry)
+        if -reach <= base <= reach:
+            continue
         n_neg = 0
         n_pos = 0
         # extreme corners on each side, chosen by exact cross products
@@ -373,14 +379,16 @@ def _update_bounds(s, start, parent, closed, bnd, wnd, passable, w, h, ang):
                         bpx = vx
                         bpy = vy
                     n_pos += 1
-        if n_neg == 4:
+        # A corner at a smaller angle than the bound found so far cannot raise it (the
+        # keys are monotone in the angle): only the others need their key.
+        if n_neg == 4 and (lbk == -math.inf or bnd[s, 0] * bny - bnd[s, 1] * bnx >= 0):
             key = _bound_key(bnx, bny, 0, rx, ry)
             if key > lbk:
                 lbk = key
                 bnd[s, 0] = bnx
                 bnd[s, 1] = bny
                 wnd[s, 0] = 0
-        if n_pos == 4:
+        if n_pos == 4 and (ubk == math.inf or bnd[s, 2] * bpy - bnd[s, 3] * bpx <= 0):
             key = _bound_key(bpx, bpy, 0, rx, ry)
             if key < ubk:
                 ubk = key
@@ -617,145 +625,151 @@ def search(passable, risk, sx, sy, gx, gy, kg, kh, ke, risk_mode, algo, trace,
         n_ev = _record(ibuf, fbuf, n_ev, 0, PUSH, start, start, 0.0, fs, w)
         n_ev = _record(ibuf, fbuf, n_ev, 0, PARENT, start, start, 0.0, fs, w)
 
-    while n_heap > 0:
-        s = hcell[0]
-        fs = hf[0]  # the popped key
-        hs = hh[0]
-        n_heap -= 1
-        pos[s] = -1
-        if n_heap > 0:
-            _heap_down(hcell, hf, hh, pos, n_heap)
-        expanded += 1
-        step = expanded
+    while n_heap > 0 and not found:
+        # The trace buffers are replaced (grown) only out here, never inside the steps' loop:
+        # numba counts references to a loop's reassigned arrays at every iteration, which
+        # would cost the untraced search about a third of its time.
         if trace:
             ibuf, fbuf = _trace_room(ibuf, fbuf, n_ev, _STEP_EVENTS)
+        while n_heap > 0:
+            if trace and n_ev + _STEP_EVENTS > ibuf.shape[0]:
+                break  # a step might not fit: grow the buffers
+            s = hcell[0]
+            fs = hf[0]  # the popped key
+            hs = hh[0]
+            n_heap -= 1
+            pos[s] = -1
+            if n_heap > 0:
+                _heap_down(hcell, hf, hh, pos, n_heap)
+            expanded += 1
+            step = expanded
 
-        if algo == LAZY_THETA and parent[s] != s:
-            # SetVertex: confirm the assumed line of sight, else repair from closed neighbours.
-            p = parent[s]
-            los_checks += 1
-            ok = los_kernel(passable, p % w, p // w, s % w, s // w)
-            if trace:
-                n_ev = _record(ibuf, fbuf, n_ev, step, LOS_PASS if ok else LOS_FAIL, s, p, np.nan, np.nan, w)
-            if not ok:
-                # SetVertex's repair: the best closed neighbour, or (segment risk) its parent
-                best, best_t, n_nb = _best_closed_neighbour(
-                    s, flat, risk, risk_mode, w, h, kg, ke, step_straight, step_diagonal, g, closed, nbrs)
-                if risk_mode == SEGMENT_RISK:
-                    best, best_t, los_checks, n_ev = _repair_via_parents(
-                        s, p, best, best_t, passable, risk, risk_mode, w, kg, ke, g, parent, nbrs, n_nb,
-                        los_checks, trace, step, ibuf, fbuf, n_ev)
-                g[s] = best
-                parent[s] = best_t
-                fs = best + kh * hs + (ke * risk[s // w, s % w] if risk_mode == NODE_RISK else 0.0)
-                if trace:
-                    n_ev = _record(ibuf, fbuf, n_ev, step, PARENT, s, best_t, g[s], fs, w)
-                if risk_mode == SEGMENT_RISK and n_heap > 0 and _key_less(hf[0], hh[0], hcell[0], fs, hs, s):
-                    # The repaired g can be far above the assumed one; expanding s anyway
-                    # would close it before open nodes that offer it a cheaper parent,
-                    # for good. Back into the open list, its parent now confirmed.
-                    _heap_up(hcell, hf, hh, pos, n_heap, s, fs, hs)
-                    n_heap += 1
-                    expanded -= 1  # popped, not expanded
-                    continue
-
-        closed[s] = True
-        if trace:
-            n_ev = _record(ibuf, fbuf, n_ev, step, EXPAND, s, parent[s], g[s], fs, w)
-        if s == goal:
-            found = True
-            break
-        if algo == PHI_STAR:
-            lbk, ubk = _update_bounds(s, start, parent, closed, bnd, wnd, passable, w, h, ang)
-
-        sxx = s % w
-        syy = s // w
-        ps = parent[s]
-        psx = ps % w
-        psy = ps // w
-        gs = g[s]  # neither s nor its parent (both closed) is updated below
-        gps = g[ps]
-        interior = 0 < sxx < w - 1 and 0 < syy < h - 1  # all eight neighbours inside the map
-        for k in range(8):
-            nx = sxx + _DX[k]
-            ny = syy + _DY[k]
-            # _can_step, not closed, not _cuts_corner, written out: numba's IR-level inlining
-            # of the helper costs this loop 20-25 % (measured), so the hot loop keeps it inline
-            if not interior and (nx < 0 or ny < 0 or nx >= w or ny >= h):
-                continue
-            t = s + _DX[k] + _DY[k] * w
-            if flat[t] == 0 or closed[t]:
-                continue
-            if k >= 4 and (flat[s + _DX[k]] == 0 or flat[s + _DY[k] * w] == 0):
-                continue
-            gt = g[t]
-            if gt == np.inf:
-                # first visit: remember the cell for the reset
-                touched[n_touched] = t
-                n_touched += 1
-
-            # Choose the parent: path 2 (the parent of s) or path 1 (s itself). A line of
-            # sight is checked only when the outcome can depend on it — when path 2 or
-            # path 1 would improve g(t); otherwise neither branch updates t (the same
-            # result as checking first, with fewer checks).
-            if algo == LAZY_THETA:  # path 2 assumed; SetVertex checks it at expansion
-                cand = ps
-                new_g = gps + _edge_cost(risk, risk_mode, psx, psy, nx, ny, kg, ke)
-                if risk_mode == SEGMENT_RISK and ps != s:  # path 1 may be cheaper (see below)
-                    g1 = gs + _edge_cost(risk, risk_mode, sxx, syy, nx, ny, kg, ke)
-                    if _clearly_less(g1, new_g):
-                        cand = s
-                        new_g = g1
-                try_path2 = False
-            else:
-                if risk_mode == NODE_RISK:  # a neighbour step costs kg or kg·√2
-                    g1 = gs + (step_straight if k < 4 else step_diagonal)
-                else:
-                    g1 = gs + _edge_cost(risk, risk_mode, sxx, syy, nx, ny, kg, ke)
-                cand = s
-                new_g = g1
-                try_path2 = (algo == BASIC_THETA and ps != s) or (algo == PHI_STAR and s != start)
-            if try_path2:
-                g2 = gps + _edge_cost(risk, risk_mode, psx, psy, nx, ny, kg, ke)
-                if g2 >= gt and g1 >= gt:
-                    continue
-                if risk_mode == SEGMENT_RISK and _clearly_less(g1, g2):
-                    # The published rule takes path 2 whenever it is visible, which is
-                    # right only under the triangle inequality; integrated risk breaks
-                    # it (a shortcut over risky cells), so keep the cheaper path.
-                    try_path2 = False
-                elif algo == PHI_STAR:
-                    th = ang[k]
-                    if th != th:  # not computed by UpdateBounds
-                        th = _angle_key(2 * psx, 2 * psy, 2 * (sxx - psx), 2 * (syy - psy), 2 * nx, 2 * ny)
-                    try_path2 = lbk <= th and th <= ubk
-            if try_path2:
+            if algo == LAZY_THETA and parent[s] != s:
+                # SetVertex: confirm the assumed line of sight, else repair from closed neighbours.
+                p = parent[s]
                 los_checks += 1
-                ok = los_kernel(passable, psx, psy, nx, ny)
+                ok = los_kernel(passable, p % w, p // w, s % w, s // w)
                 if trace:
-                    n_ev = _record(ibuf, fbuf, n_ev, step, LOS_PASS if ok else LOS_FAIL, t, ps, np.nan, np.nan, w)
-                if ok:
+                    n_ev = _record(ibuf, fbuf, n_ev, step, LOS_PASS if ok else LOS_FAIL, s, p, np.nan, np.nan, w)
+                if not ok:
+                    # SetVertex's repair: the best closed neighbour, or (segment risk) its parent
+                    best, best_t, n_nb = _best_closed_neighbour(
+                        s, flat, risk, risk_mode, w, h, kg, ke, step_straight, step_diagonal, g, closed, nbrs)
+                    if risk_mode == SEGMENT_RISK:
+                        best, best_t, los_checks, n_ev = _repair_via_parents(
+                            s, p, best, best_t, passable, risk, risk_mode, w, kg, ke, g, parent, nbrs, n_nb,
+                            los_checks, trace, step, ibuf, fbuf, n_ev)
+                    g[s] = best
+                    parent[s] = best_t
+                    fs = best + kh * hs + (ke * risk[s // w, s % w] if risk_mode == NODE_RISK else 0.0)
+                    if trace:
+                        n_ev = _record(ibuf, fbuf, n_ev, step, PARENT, s, best_t, g[s], fs, w)
+                    if risk_mode == SEGMENT_RISK and n_heap > 0 and _key_less(hf[0], hh[0], hcell[0], fs, hs, s):
+                        # The repaired g can be far above the assumed one; expanding s anyway
+                        # would close it before open nodes that offer it a cheaper parent,
+                        # for good. Back into the open list, its parent now confirmed.
+                        _heap_up(hcell, hf, hh, pos, n_heap, s, fs, hs)
+                        n_heap += 1
+                        expanded -= 1  # popped, not expanded
+                        continue
+
+            closed[s] = True
+            if trace:
+                n_ev = _record(ibuf, fbuf, n_ev, step, EXPAND, s, parent[s], g[s], fs, w)
+            if s == goal:
+                found = True
+                break
+            if algo == PHI_STAR:
+                lbk, ubk = _update_bounds(s, start, parent, closed, bnd, wnd, passable, w, h, ang)
+
+            sxx = s % w
+            syy = s // w
+            ps = parent[s]
+            psx = ps % w
+            psy = ps // w
+            gs = g[s]  # neither s nor its parent (both closed) is updated below
+            gps = g[ps]
+            interior = 0 < sxx < w - 1 and 0 < syy < h - 1  # all eight neighbours inside the map
+            for k in range(8):
+                nx = sxx + _DX[k]
+                ny = syy + _DY[k]
+                # _can_step, not closed, not _cuts_corner, written out: numba's IR-level inlining
+                # of the helper costs this loop 20-25 % (measured), so the hot loop keeps it inline
+                if not interior and (nx < 0 or ny < 0 or nx >= w or ny >= h):
+                    continue
+                t = s + _DX[k] + _DY[k] * w
+                if flat[t] == 0 or closed[t]:
+                    continue
+                if k >= 4 and (flat[s + _DX[k]] == 0 or flat[s + _DY[k] * w] == 0):
+                    continue
+                gt = g[t]
+                if gt == np.inf:
+                    # first visit: remember the cell for the reset
+                    touched[n_touched] = t
+                    n_touched += 1
+
+                # Choose the parent: path 2 (the parent of s) or path 1 (s itself). A line of
+                # sight is checked only when the outcome can depend on it — when path 2 or
+                # path 1 would improve g(t); otherwise neither branch updates t (the same
+                # result as checking first, with fewer checks).
+                if algo == LAZY_THETA:  # path 2 assumed; SetVertex checks it at expansion
                     cand = ps
-                    new_g = g2
-                elif algo == PHI_STAR:
-                    guard_rejects += 1
-            if new_g < gt:
-                g[t] = new_g
-                parent[t] = cand
-                i = pos[t]
-                if i < 0:  # not open: first visit (an unvisited cell's g is inf), H is fixed per cell
-                    ht = math.sqrt(float((gx - nx) ** 2 + (gy - ny) ** 2))
-                    i = n_heap
-                    n_heap += 1
-                    kind = PUSH
+                    new_g = gps + _edge_cost(risk, risk_mode, psx, psy, nx, ny, kg, ke)
+                    if risk_mode == SEGMENT_RISK and ps != s:  # path 1 may be cheaper (see below)
+                        g1 = gs + _edge_cost(risk, risk_mode, sxx, syy, nx, ny, kg, ke)
+                        if _clearly_less(g1, new_g):
+                            cand = s
+                            new_g = g1
+                    try_path2 = False
                 else:
-                    ht = hh[i]
-                    kind = UPDATE
-                ft = new_g + kh * ht + (ke * risk[ny, nx] if node_risk else 0.0)
-                _heap_up(hcell, hf, hh, pos, i, t, ft, ht)
-                if trace:
-                    n_ev = _record(ibuf, fbuf, n_ev, step, kind, t, cand, new_g, ft, w)
-                    n_ev = _record(ibuf, fbuf, n_ev, step, PARENT, t, cand, new_g, ft, w)
+                    if risk_mode == NODE_RISK:  # a neighbour step costs kg or kg·√2
+                        g1 = gs + (step_straight if k < 4 else step_diagonal)
+                    else:
+                        g1 = gs + _edge_cost(risk, risk_mode, sxx, syy, nx, ny, kg, ke)
+                    cand = s
+                    new_g = g1
+                    try_path2 = (algo == BASIC_THETA and ps != s) or (algo == PHI_STAR and s != start)
+                if try_path2:
+                    g2 = gps + _edge_cost(risk, risk_mode, psx, psy, nx, ny, kg, ke)
+                    if g2 >= gt and g1 >= gt:
+                        continue
+                    if risk_mode == SEGMENT_RISK and _clearly_less(g1, g2):
+                        # The published rule takes path 2 whenever it is visible, which is
+                        # right only under the triangle inequality; integrated risk breaks
+                        # it (a shortcut over risky cells), so keep the cheaper path.
+                        try_path2 = False
+                    elif algo == PHI_STAR:
+                        th = ang[k]
+                        if th != th:  # not computed by UpdateBounds
+                            th = _angle_key(2 * psx, 2 * psy, 2 * (sxx - psx), 2 * (syy - psy), 2 * nx, 2 * ny)
+                        try_path2 = lbk <= th and th <= ubk
+                if try_path2:
+                    los_checks += 1
+                    ok = los_kernel(passable, psx, psy, nx, ny)
+                    if trace:
+                        n_ev = _record(ibuf, fbuf, n_ev, step, LOS_PASS if ok else LOS_FAIL, t, ps, np.nan, np.nan, w)
+                    if ok:
+                        cand = ps
+                        new_g = g2
+                    elif algo == PHI_STAR:
+                        guard_rejects += 1
+                if new_g < gt:
+                    g[t] = new_g
+                    parent[t] = cand
+                    i = pos[t]
+                    if i < 0:  # not open: first visit (an unvisited cell's g is inf), H is fixed per cell
+                        ht = math.sqrt(float((gx - nx) ** 2 + (gy - ny) ** 2))
+                        i = n_heap
+                        n_heap += 1
+                        kind = PUSH
+                    else:
+                        ht = hh[i]
+                        kind = UPDATE
+                    ft = new_g + kh * ht + (ke * risk[ny, nx] if node_risk else 0.0)
+                    _heap_up(hcell, hf, hh, pos, i, t, ft, ht)
+                    if trace:
+                        n_ev = _record(ibuf, fbuf, n_ev, step, kind, t, cand, new_g, ft, w)
+                        n_ev = _record(ibuf, fbuf, n_ev, step, PARENT, t, cand, new_g, ft, w)
 
     if found:
         path = _extract_path(parent, start, goal, w)
