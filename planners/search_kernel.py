@@ -139,10 +139,14 @@ def _heap_down(hcell, hf, hh, pos, n):
         b = 4 * i + 1
         if b >= n:
             break
-        last = b + 4 if b + 4 <= n else n
-        for j in range(b + 1, last):
-            if _key_less(hf[j], hh[j], hcell[j], hf[b], hh[b], hcell[b]):
-                b = j
+        if b + 4 <= n:  # four children: the least of two pairs' least (the order is strict: one least)
+            b1 = b + 1 if _key_less(hf[b + 1], hh[b + 1], hcell[b + 1], hf[b], hh[b], hcell[b]) else b
+            b2 = b + 3 if _key_less(hf[b + 3], hh[b + 3], hcell[b + 3], hf[b + 2], hh[b + 2], hcell[b + 2]) else b + 2
+            b = b2 if _key_less(hf[b2], hh[b2], hcell[b2], hf[b1], hh[b1], hcell[b1]) else b1
+        else:
+            for j in range(b + 1, n):
+                if _key_less(hf[j], hh[j], hcell[j], hf[b], hh[b], hcell[b]):
+                    b = j
         if not _key_less(hf[b], hh[b], hcell[b], f, hv, c):
             break
         _heap_put(hcell, hf, hh, pos, i, hcell[b], hf[b], hh[b])
