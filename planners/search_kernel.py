@@ -2,7 +2,8 @@
 
 One implementation serves traced and untraced runs: every trace write sits behind
 ``if trace:`` and the buffers are 1-row dummies when it is off, so recording never
-changes the search and leaving it off costs a predictable branch.
+changes the search and leaving it off costs a predictable branch. The buffers are only
+ever replaced (grown) outside the loop over the steps (see :func:`_record`).
 
 Sources: Nash, Koenig, Tovey, "Lazy Theta*: Any-Angle Path Planning and Path Length
 Analysis in 3D", AAAI 2010 (Basic Theta*: path-1/path-2 ``UpdateVertex``; Lazy Theta*:
@@ -18,10 +19,11 @@ neighbours' parents, and a repaired node whose key is no longer the smallest goe
 into the open list instead of being expanded. Under node risk (the paper, default) the
 published rules are followed as written.
 
-Nodes are cell centres (docs/design.md). The open list is an indexed binary heap keyed
-lexicographically on ``(f, h, cell index)``: equal ``f`` prefers the node nearer the
-goal, then the smaller ``y·width + x`` — so the same input gives the same path on
-every machine (IEEE arithmetic, no fastmath).
+Nodes are cell centres (docs/design.md). The open list is an indexed 4-ary heap whose
+entries carry their keys, ordered lexicographically on ``(f, h, cell index)``: equal
+``f`` prefers the node nearer the goal, then the smaller ``y·width + x`` — a strict
+total order, so the same input gives the same path on every machine (IEEE arithmetic,
+no fastmath) whatever the heap's layout.
 """
 
 from __future__ import annotations
