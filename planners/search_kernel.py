@@ -2,7 +2,8 @@
 
 One implementation serves traced and untraced runs: every trace write sits behind
 ``if trace:`` and the buffers are 1-row dummies when it is off, so recording never
-changes the search and leaving it off costs a predictable branch.
+changes the search and leaving it off costs a predictable branch. The buffers are only
+ever replaced (grown) outside the loop over the steps (see :func:`_record`).
 
 Sources: Nash, Koenig, Tovey, "Lazy Theta*: Any-Angle Path Planning and Path Length
 Analysis in 3D", AAAI 2010 (Basic Theta*: path-1/path-2 ``UpdateVertex``; Lazy Theta*:
@@ -18,10 +19,11 @@ neighbours' parents, and a repaired node whose key is no longer the smallest goe
 into the open list instead of being expanded. Under node risk (the paper, default) the
 published rules are followed as written.
 
-Nodes are cell centres (docs/design.md). The open list is an indexed binary heap keyed
-lexicographically on ``(f, h, cell index)``: equal ``f`` prefers the node nearer the
-goal, then the smaller ``y·width + x`` — so the same input gives the same path on
-every machine (IEEE arithmetic, no fastmath).
+Nodes are cell centres (docs/design.md). The open list is an indexed 4-ary heap whose
+entries carry their keys, ordered lexicographically on ``(f, h, cell index)``: equal
+``f`` prefers the node nearer the goal, then the smaller ``y·width + x`` — a strict
+total order, so the same input gives the same path on every machine (IEEE arithmetic,
+no fastmath) whatever the heap's layout.
 """
 
 from __future__ import annotations
@@ -92,16 +94,102 @@ def _sift_down(heap, pos, i, n, fkey, hkey):
     pos[node] = i
 
 
-# ---------------------------------------------------------------------------- trace
+# ------------------------------------------------------------- the search's heap
+# A 4-ary heap whose entries carry their keys: position i holds cell ``hcell[i]`` with
+# ``(hf[i], hh[i])`` = (f, h), so a comparison reads the heap's own contiguous arrays
+# instead of two per-cell arrays at scattered cells, and the four children of i
+# (4i+1 .. 4i+4) are adjacent. Entries are ordered on (f, h, cell) — a strict total
+# order, so the pops (and every search result) are those of any other correct heap.
 @njit(cache=True, nogil=True, error_model="numpy")
-def _emit(ibuf, fbuf, n, step, kind, cell, par, g, f, w):
+def _key_less(fa, ha, a, fb, hb, b):
+    """Whether entry ``(fa, ha, a)`` comes before ``(fb, hb, b)``: on f, then h, then the cell."""
+    if fa != fb:
+        return fa < fb
+    if ha != hb:
+        return ha < hb
+    return a < b
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
+def _heap_put(hcell, hf, hh, pos, i, c, f, hv):
+    hcell[i] = c
+    hf[i] = f
+    hh[i] = hv
+    pos[c] = i
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
+def _heap_up(hcell, hf, hh, pos, i, c, f, hv):
+    """Place cell ``c`` with key ``(f, hv)`` at position ``i`` (a hole) and move it up."""
+    while i > 0:
+        p = (i - 1) >> 2
+        if not _key_less(f, hv, c, hf[p], hh[p], hcell[p]):
+            break
+        _heap_put(hcell, hf, hh, pos, i, hcell[p], hf[p], hh[p])
+        i = p
+    _heap_put(hcell, hf, hh, pos, i, c, f, hv)
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
+def _heap_down(hcell, hf, hh, pos, n):
+    """Fill the hole at the root of a heap of ``n`` entries with its entry ``n`` (the old last one)."""
+    c = hcell[n]
+    f = hf[n]
+    hv = hh[n]
+    i = 0
+    while True:
+        b = 4 * i + 1
+        if b >= n:
+            break
+        if b + 4 <= n:  # four children: the least of two pairs' least (the order is strict: one least)
+            b1 = b + 1 if _key_less(hf[b + 1], hh[b + 1], hcell[b + 1], hf[b], hh[b], hcell[b]) else b
+            b2 = b + 3 if _key_less(hf[b + 3], hh[b + 3], hcell[b + 3], hf[b + 2], hh[b + 2], hcell[b + 2]) else b + 2
+            b = b2 if _key_less(hf[b2], hh[b2], hcell[b2], hf[b1], hh[b1], hcell[b1]) else b1
+        else:
+            for j in range(b + 1, n):
+                if _key_less(hf[j], hh[j], hcell[j], hf[b], hh[b], hcell[b]):
+                    b = j
+        if not _key_less(hf[b], hh[b], hcell[b], f, hv, c):
+            break
+        _heap_put(hcell, hf, hh, pos, i, hcell[b], hf[b], hh[b])
+        i = b
+    _heap_put(hcell, hf, hh, pos, i, c, f, hv)
+
+
+# ---------------------------------------------------------------------------- trace
+#: The most events one step of :func:`search` writes: Lazy Theta*'s check of the
+#: assumed parent (1), its repair's checks through up to 8 closed neighbours' parents (8)
+#: and the new parent (1); the expansion (1); per neighbour (8) a line-of-sight check
+#: and a push or update with its parent (3).
+_STEP_EVENTS = 1 + 8 + 1 + 1 + 8 * 3
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
+def _trace_room(ibuf, fbuf, n, need):
+    """The buffers holding rows ``0..n-1``, grown (doubled) until ``need`` more rows fit."""
+    cap = ibuf.shape[0]
+    if n + need <= cap:
+        return ibuf, fbuf
+    while cap < n + need:
+        cap *= 2
+    nb_i = np.empty((cap, 6), dtype=np.int64)
+    nb_f = np.empty((cap, 2), dtype=np.float64)
+    nb_i[:n] = ibuf[:n]
+    nb_f[:n] = fbuf[:n]
+    return nb_i, nb_f
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
+def _record(ibuf, fbuf, n, step, kind, cell, par, g, f, w):
+    """Write event ``n`` into buffers that have room for it (:func:`_trace_room`); returns ``n + 1``.
+
+    The search makes room before a step and writes the step's events through this,
+    which never replaces the buffers: reassigning them inside the search's loop (as
+    :func:`_emit` would, at every event) costs the untraced search about a third of its
+    time in numba's reference counting of the loop's buffer variables.
+    """
     if n >= ibuf.shape[0]:
-        nb_i = np.empty((ibuf.shape[0] * 2, 6), dtype=np.int64)
-        nb_f = np.empty((fbuf.shape[0] * 2, 2), dtype=np.float64)
-        nb_i[:n] = ibuf[:n]
-        nb_f[:n] = fbuf[:n]
-        ibuf = nb_i
-        fbuf = nb_f
+        raise IndexError("search trace: event buffer overrun")
     ibuf[n, 0] = step
     ibuf[n, 1] = kind
     ibuf[n, 2] = cell % w
@@ -114,7 +202,14 @@ def _emit(ibuf, fbuf, n, step, kind, cell, par, g, f, w):
         ibuf[n, 5] = -1
     fbuf[n, 0] = g
     fbuf[n, 1] = f
-    return ibuf, fbuf, n + 1
+    return n + 1
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
+def _emit(ibuf, fbuf, n, step, kind, cell, par, g, f, w):
+    """Append event ``n``, growing the buffers if full; returns ``(ibuf, fbuf, n + 1)``."""
+    ibuf, fbuf = _trace_room(ibuf, fbuf, n, 1)
+    return ibuf, fbuf, _record(ibuf, fbuf, n, step, kind, cell, par, g, f, w)
 
 
 # ------------------------------------------------------------------------ neighbours
@@ -261,6 +356,12 @@ def _update_bounds(s, start, parent, closed, bnd, wnd, passable, w, h, ang):
         # wholly on one side of the ray p→s bounds how far the ray may turn that way:
         # to its nearest corner. (The original's bound 0 is the case of a square
         # touching the vertex s; our nodes are centres, 0.5 away from any neighbour.)
+        # The corners' cross products with the ray are the centre's ± |rx| ± |ry|: a
+        # square within that of the ray has corners on both sides (or on it), no bound.
+        base = rx * (2 * by - py2) - ry * (2 * bx - px2)
+        reach = abs(rx) + abs(ry)
+        if -reach <= base <= reach:
+            continue
         n_neg = 0
         n_pos = 0
         # extreme corners on each side, chosen by exact cross products
@@ -284,14 +385,16 @@ def _update_bounds(s, start, parent, closed, bnd, wnd, passable, w, h, ang):
                         bpx = vx
                         bpy = vy
                     n_pos += 1
-        if n_neg == 4:
+        # A corner at a smaller angle than the bound found so far cannot raise it (the
+        # keys are monotone in the angle): only the others need their key.
+        if n_neg == 4 and (lbk == -math.inf or bnd[s, 0] * bny - bnd[s, 1] * bnx >= 0):
             key = _bound_key(bnx, bny, 0, rx, ry)
             if key > lbk:
                 lbk = key
                 bnd[s, 0] = bnx
                 bnd[s, 1] = bny
                 wnd[s, 0] = 0
-        if n_pos == 4:
+        if n_pos == 4 and (ubk == math.inf or bnd[s, 2] * bpy - bnd[s, 3] * bpx <= 0):
             key = _bound_key(bpx, bpy, 0, rx, ry)
             if key < ubk:
                 ubk = key
@@ -364,16 +467,17 @@ def _update_bounds(s, start, parent, closed, bnd, wnd, passable, w, h, ang):
 def new_workspace(n_cells):
     """Per-cell work arrays for :func:`search`, in the clean state it expects and leaves.
 
-    ``(g, fkey, hkey, parent, closed, pos, heap, bnd, wnd, touched)`` (``bnd``/``wnd``:
-    Phi*'s bounds, see :func:`_update_bounds`). A search resets only the cells it
-    touched before returning, so reusing a workspace across searches on grids of one
-    size saves allocating and filling ~60 bytes per cell each time.
+    ``(g, parent, closed, pos, hcell, hf, hh, bnd, wnd, touched)``: per cell its g, parent,
+    closed flag and heap position (-1: none); the heap's entries (cell, f, h; see
+    :func:`_heap_up`); ``bnd``/``wnd``: Phi*'s bounds, see :func:`_update_bounds`. A
+    search resets only the cells it touched before returning, so reusing a workspace
+    across searches on grids of one size saves allocating and filling ~60 bytes per
+    cell each time.
     """
     return (
-        np.full(n_cells, np.inf), np.full(n_cells, np.inf), np.empty(n_cells),
-        np.full(n_cells, -1, dtype=np.int32), np.zeros(n_cells, dtype=np.bool_),
-        np.full(n_cells, -1, dtype=np.int32), np.empty(n_cells, dtype=np.int32),
-        np.empty((n_cells, 4), dtype=np.int32), np.empty((n_cells, 2), dtype=np.int16),
+        np.full(n_cells, np.inf), np.full(n_cells, -1, dtype=np.int32), np.zeros(n_cells, dtype=np.bool_),
+        np.full(n_cells, -1, dtype=np.int32), np.empty(n_cells, dtype=np.int32), np.empty(n_cells),
+        np.empty(n_cells), np.empty((n_cells, 4), dtype=np.int32), np.empty((n_cells, 2), dtype=np.int16),
         np.empty(n_cells, dtype=np.int32),
     )
 
@@ -421,7 +525,7 @@ def _repair_via_parents(s, p, best, best_t, passable, risk, risk_mode, w, kg, ke
     Without the triangle inequality one step from the best closed neighbour can cost
     far more than path 2 through a closed neighbour's parent: weigh those too (each
     parent once, a line of sight only where it would win). Returns ``(best, best_t,
-    los_checks, ibuf, fbuf, n_ev)``.
+    los_checks, n_ev)``; events go into the room :func:`search` reserved.
     """
     sxx = s % w
     syy = s // w
@@ -442,11 +546,11 @@ def _repair_via_parents(s, p, best, best_t, passable, risk, risk_mode, w, kg, ke
         los_checks += 1
         ok = los_kernel(passable, qx, qy, sxx, syy)
         if trace:
-            ibuf, fbuf, n_ev = _emit(ibuf, fbuf, n_ev, step, LOS_PASS if ok else LOS_FAIL, s, q, np.nan, np.nan, w)
+            n_ev = _record(ibuf, fbuf, n_ev, step, LOS_PASS if ok else LOS_FAIL, s, q, np.nan, np.nan, w)
         if ok:
             best = v
             best_t = q
-    return best, best_t, los_checks, ibuf, fbuf, n_ev
+    return best, best_t, los_checks, n_ev
 
 
 @njit(cache=True, nogil=True, inline="always", error_model="numpy")
@@ -467,12 +571,11 @@ def _extract_path(parent, start, goal, w):
 
 
 @njit(cache=True, nogil=True, inline="always", error_model="numpy")
-def _reset_workspace(touched, n_touched, g, fkey, parent, closed, pos):
-    """Leave the workspace clean: only the touched cells changed (bnd, wnd, hkey, heap need no reset)."""
+def _reset_workspace(touched, n_touched, g, parent, closed, pos):
+    """Leave the workspace clean: only the touched cells changed (bnd, wnd and the heap need no reset)."""
     for i in range(n_touched):
         c = touched[i]
         g[c] = np.inf
-        fkey[c] = np.inf
         parent[c] = -1
         closed[c] = False
         pos[c] = -1
@@ -481,7 +584,7 @@ def _reset_workspace(touched, n_touched, g, fkey, parent, closed, pos):
 # ----------------------------------------------------------------------- the search
 @njit(cache=True, nogil=True, error_model="numpy")
 def search(passable, risk, sx, sy, gx, gy, kg, kh, ke, risk_mode, algo, trace,
-           g, fkey, hkey, parent, closed, pos, heap, bnd, wnd, touched):
+           g, parent, closed, pos, hcell, hf, hh, bnd, wnd, touched):
     """Best-first search from (sx, sy) to (gx, gy) on cell centres.
 
     The per-cell arrays come from :func:`new_workspace` (clean) and are clean again on
@@ -496,6 +599,8 @@ def search(passable, risk, sx, sy, gx, gy, kg, kh, ke, risk_mode, algo, trace,
     nbrs = np.empty(8, dtype=np.int64)
     flat = passable.ravel()
     n_touched = 0
+    # The node-risk term of f, ke·E(t), is +0.0 when ke = 0 (risk is finite): skip reading E then.
+    node_risk = risk_mode == NODE_RISK and ke != 0.0
     step_straight = kg * 1.0
     step_diagonal = kg * math.sqrt(2.0)
     cap = 1024 if trace else 1
@@ -516,150 +621,161 @@ def search(passable, risk, sx, sy, gx, gy, kg, kh, ke, risk_mode, algo, trace,
     g[start] = 0.0
     parent[start] = start
     hs = math.sqrt(float((gx - sx) ** 2 + (gy - sy) ** 2))
-    hkey[start] = hs
-    fkey[start] = kh * hs + (ke * risk[sy, sx] if risk_mode == NODE_RISK else 0.0)
-    heap[0] = start
+    fs = kh * hs + (ke * risk[sy, sx] if risk_mode == NODE_RISK else 0.0)
+    hcell[0] = start
+    hf[0] = fs
+    hh[0] = hs
     pos[start] = 0
     n_heap = 1
     if trace:
-        ibuf, fbuf, n_ev = _emit(ibuf, fbuf, n_ev, 0, PUSH, start, start, 0.0, fkey[start], w)
-        ibuf, fbuf, n_ev = _emit(ibuf, fbuf, n_ev, 0, PARENT, start, start, 0.0, fkey[start], w)
+        n_ev = _record(ibuf, fbuf, n_ev, 0, PUSH, start, start, 0.0, fs, w)
+        n_ev = _record(ibuf, fbuf, n_ev, 0, PARENT, start, start, 0.0, fs, w)
 
-    while n_heap > 0:
-        s = heap[0]
-        n_heap -= 1
-        pos[s] = -1
-        if n_heap > 0:
-            heap[0] = heap[n_heap]
-            pos[heap[0]] = 0
-            _sift_down(heap, pos, 0, n_heap, fkey, hkey)
-        expanded += 1
-        step = expanded
-
-        if algo == LAZY_THETA and parent[s] != s:
-            # SetVertex: confirm the assumed line of sight, else repair from closed neighbours.
-            p = parent[s]
-            los_checks += 1
-            ok = los_kernel(passable, p % w, p // w, s % w, s // w)
-            if trace:
-                ibuf, fbuf, n_ev = _emit(ibuf, fbuf, n_ev, step, LOS_PASS if ok else LOS_FAIL, s, p, np.nan, np.nan, w)
-            if not ok:
-                # SetVertex's repair: the best closed neighbour, or (segment risk) its parent
-                best, best_t, n_nb = _best_closed_neighbour(
-                    s, flat, risk, risk_mode, w, h, kg, ke, step_straight, step_diagonal, g, closed, nbrs)
-                if risk_mode == SEGMENT_RISK:
-                    best, best_t, los_checks, ibuf, fbuf, n_ev = _repair_via_parents(
-                        s, p, best, best_t, passable, risk, risk_mode, w, kg, ke, g, parent, nbrs, n_nb,
-                        los_checks, trace, step, ibuf, fbuf, n_ev)
-                g[s] = best
-                parent[s] = best_t
-                fkey[s] = best + kh * hkey[s] + (ke * risk[s // w, s % w] if risk_mode == NODE_RISK else 0.0)
-                if trace:
-                    ibuf, fbuf, n_ev = _emit(ibuf, fbuf, n_ev, step, PARENT, s, best_t, g[s], fkey[s], w)
-                if risk_mode == SEGMENT_RISK and n_heap > 0 and _less(heap[0], s, fkey, hkey):
-                    # The repaired g can be far above the assumed one; expanding s anyway
-                    # would close it before open nodes that offer it a cheaper parent,
-                    # for good. Back into the open list, its parent now confirmed.
-                    heap[n_heap] = s
-                    pos[s] = n_heap
-                    n_heap += 1
-                    _sift_up(heap, pos, n_heap - 1, fkey, hkey)
-                    expanded -= 1  # popped, not expanded
-                    continue
-
-        closed[s] = True
+    while n_heap > 0 and not found:
+        # The trace buffers are replaced (grown) only out here, never inside the steps' loop:
+        # numba counts references to a loop's reassigned arrays at every iteration, which
+        # would cost the untraced search about a third of its time.
         if trace:
-            ibuf, fbuf, n_ev = _emit(ibuf, fbuf, n_ev, step, EXPAND, s, parent[s], g[s], fkey[s], w)
-        if s == goal:
-            found = True
-            break
-        if algo == PHI_STAR:
-            lbk, ubk = _update_bounds(s, start, parent, closed, bnd, wnd, passable, w, h, ang)
+            ibuf, fbuf = _trace_room(ibuf, fbuf, n_ev, _STEP_EVENTS)
+        while n_heap > 0:
+            if trace and n_ev + _STEP_EVENTS > ibuf.shape[0]:
+                break  # a step might not fit: grow the buffers
+            s = hcell[0]
+            fs = hf[0]  # the popped key
+            hs = hh[0]
+            n_heap -= 1
+            pos[s] = -1
+            if n_heap > 0:
+                _heap_down(hcell, hf, hh, pos, n_heap)
+            expanded += 1
+            step = expanded
 
-        sxx = s % w
-        syy = s // w
-        ps = parent[s]
-        psx = ps % w
-        psy = ps // w
-        for k in range(8):
-            nx = sxx + _DX[k]
-            ny = syy + _DY[k]
-            # _can_step, not closed, not _cuts_corner, written out: numba's IR-level inlining
-            # of the helper costs this loop 20-25 % (measured), so the hot loop keeps it inline
-            if nx < 0 or ny < 0 or nx >= w or ny >= h:
-                continue
-            t = s + _DX[k] + _DY[k] * w
-            if flat[t] == 0 or closed[t]:
-                continue
-            if k >= 4 and (flat[s + _DX[k]] == 0 or flat[s + _DY[k] * w] == 0):
-                continue
-            if g[t] == np.inf:
-                # first visit: H is fixed per cell; remember the cell for the reset
-                hkey[t] = math.sqrt(float((gx - nx) ** 2 + (gy - ny) ** 2))
-                touched[n_touched] = t
-                n_touched += 1
-
-            # Choose the parent: path 2 (the parent of s) or path 1 (s itself). A line of
-            # sight is checked only when the outcome can depend on it — when path 2 or
-            # path 1 would improve g(t); otherwise neither branch updates t (the same
-            # result as checking first, with fewer checks).
-            if algo == LAZY_THETA:  # path 2 assumed; SetVertex checks it at expansion
-                cand = ps
-                new_g = g[ps] + _edge_cost(risk, risk_mode, psx, psy, nx, ny, kg, ke)
-                if risk_mode == SEGMENT_RISK and ps != s:  # path 1 may be cheaper (see below)
-                    g1 = g[s] + _edge_cost(risk, risk_mode, sxx, syy, nx, ny, kg, ke)
-                    if _clearly_less(g1, new_g):
-                        cand = s
-                        new_g = g1
-                try_path2 = False
-            else:
-                if risk_mode == NODE_RISK:  # a neighbour step costs kg or kg·√2
-                    g1 = g[s] + (step_straight if k < 4 else step_diagonal)
-                else:
-                    g1 = g[s] + _edge_cost(risk, risk_mode, sxx, syy, nx, ny, kg, ke)
-                cand = s
-                new_g = g1
-                try_path2 = (algo == BASIC_THETA and ps != s) or (algo == PHI_STAR and s != start)
-            if try_path2:
-                g2 = g[ps] + _edge_cost(risk, risk_mode, psx, psy, nx, ny, kg, ke)
-                if g2 >= g[t] and g1 >= g[t]:
-                    continue
-                if risk_mode == SEGMENT_RISK and _clearly_less(g1, g2):
-                    # The published rule takes path 2 whenever it is visible, which is
-                    # right only under the triangle inequality; integrated risk breaks
-                    # it (a shortcut over risky cells), so keep the cheaper path.
-                    try_path2 = False
-                elif algo == PHI_STAR:
-                    th = ang[k]
-                    if th != th:  # not computed by UpdateBounds
-                        th = _angle_key(2 * psx, 2 * psy, 2 * (sxx - psx), 2 * (syy - psy), 2 * nx, 2 * ny)
-                    try_path2 = lbk <= th and th <= ubk
-            if try_path2:
+            if algo == LAZY_THETA and parent[s] != s:
+                # SetVertex: confirm the assumed line of sight, else repair from closed neighbours.
+                p = parent[s]
                 los_checks += 1
-                ok = los_kernel(passable, psx, psy, nx, ny)
+                ok = los_kernel(passable, p % w, p // w, s % w, s // w)
                 if trace:
-                    ibuf, fbuf, n_ev = _emit(ibuf, fbuf, n_ev, step, LOS_PASS if ok else LOS_FAIL, t, ps, np.nan, np.nan, w)
-                if ok:
+                    n_ev = _record(ibuf, fbuf, n_ev, step, LOS_PASS if ok else LOS_FAIL, s, p, np.nan, np.nan, w)
+                if not ok:
+                    # SetVertex's repair: the best closed neighbour, or (segment risk) its parent
+                    best, best_t, n_nb = _best_closed_neighbour(
+                        s, flat, risk, risk_mode, w, h, kg, ke, step_straight, step_diagonal, g, closed, nbrs)
+                    if risk_mode == SEGMENT_RISK:
+                        best, best_t, los_checks, n_ev = _repair_via_parents(
+                            s, p, best, best_t, passable, risk, risk_mode, w, kg, ke, g, parent, nbrs, n_nb,
+                            los_checks, trace, step, ibuf, fbuf, n_ev)
+                    g[s] = best
+                    parent[s] = best_t
+                    fs = best + kh * hs + (ke * risk[s // w, s % w] if risk_mode == NODE_RISK else 0.0)
+                    if trace:
+                        n_ev = _record(ibuf, fbuf, n_ev, step, PARENT, s, best_t, g[s], fs, w)
+                    if risk_mode == SEGMENT_RISK and n_heap > 0 and _key_less(hf[0], hh[0], hcell[0], fs, hs, s):
+                        # The repaired g can be far above the assumed one; expanding s anyway
+                        # would close it before open nodes that offer it a cheaper parent,
+                        # for good. Back into the open list, its parent now confirmed.
+                        _heap_up(hcell, hf, hh, pos, n_heap, s, fs, hs)
+                        n_heap += 1
+                        expanded -= 1  # popped, not expanded
+                        continue
+
+            closed[s] = True
+            if trace:
+                n_ev = _record(ibuf, fbuf, n_ev, step, EXPAND, s, parent[s], g[s], fs, w)
+            if s == goal:
+                found = True
+                break
+            if algo == PHI_STAR:
+                lbk, ubk = _update_bounds(s, start, parent, closed, bnd, wnd, passable, w, h, ang)
+
+            sxx = s % w
+            syy = s // w
+            ps = parent[s]
+            psx = ps % w
+            psy = ps // w
+            gs = g[s]  # neither s nor its parent (both closed) is updated below
+            gps = g[ps]
+            interior = 0 < sxx < w - 1 and 0 < syy < h - 1  # all eight neighbours inside the map
+            for k in range(8):
+                nx = sxx + _DX[k]
+                ny = syy + _DY[k]
+                # _can_step, not closed, not _cuts_corner, written out: numba's IR-level inlining
+                # of the helper costs this loop 20-25 % (measured), so the hot loop keeps it inline
+                if not interior and (nx < 0 or ny < 0 or nx >= w or ny >= h):
+                    continue
+                t = s + _DX[k] + _DY[k] * w
+                if flat[t] == 0 or closed[t]:
+                    continue
+                if k >= 4 and (flat[s + _DX[k]] == 0 or flat[s + _DY[k] * w] == 0):
+                    continue
+                gt = g[t]
+                if gt == np.inf:
+                    # first visit: remember the cell for the reset
+                    touched[n_touched] = t
+                    n_touched += 1
+
+                # Choose the parent: path 2 (the parent of s) or path 1 (s itself). A line of
+                # sight is checked only when the outcome can depend on it — when path 2 or
+                # path 1 would improve g(t); otherwise neither branch updates t (the same
+                # result as checking first, with fewer checks).
+                if algo == LAZY_THETA:  # path 2 assumed; SetVertex checks it at expansion
                     cand = ps
-                    new_g = g2
-                elif algo == PHI_STAR:
-                    guard_rejects += 1
-            if new_g < g[t]:
-                g[t] = new_g
-                parent[t] = cand
-                fkey[t] = new_g + kh * hkey[t] + (ke * risk[ny, nx] if risk_mode == NODE_RISK else 0.0)
-                if pos[t] < 0:
-                    heap[n_heap] = t
-                    pos[t] = n_heap
-                    n_heap += 1
-                    _sift_up(heap, pos, n_heap - 1, fkey, hkey)
-                    kind = PUSH
+                    new_g = gps + _edge_cost(risk, risk_mode, psx, psy, nx, ny, kg, ke)
+                    if risk_mode == SEGMENT_RISK and ps != s:  # path 1 may be cheaper (see below)
+                        g1 = gs + _edge_cost(risk, risk_mode, sxx, syy, nx, ny, kg, ke)
+                        if _clearly_less(g1, new_g):
+                            cand = s
+                            new_g = g1
+                    try_path2 = False
                 else:
-                    _sift_up(heap, pos, pos[t], fkey, hkey)
-                    kind = UPDATE
-                if trace:
-                    ibuf, fbuf, n_ev = _emit(ibuf, fbuf, n_ev, step, kind, t, cand, new_g, fkey[t], w)
-                    ibuf, fbuf, n_ev = _emit(ibuf, fbuf, n_ev, step, PARENT, t, cand, new_g, fkey[t], w)
+                    if risk_mode == NODE_RISK:  # a neighbour step costs kg or kg·√2
+                        g1 = gs + (step_straight if k < 4 else step_diagonal)
+                    else:
+                        g1 = gs + _edge_cost(risk, risk_mode, sxx, syy, nx, ny, kg, ke)
+                    cand = s
+                    new_g = g1
+                    try_path2 = (algo == BASIC_THETA and ps != s) or (algo == PHI_STAR and s != start)
+                if try_path2:
+                    g2 = gps + _edge_cost(risk, risk_mode, psx, psy, nx, ny, kg, ke)
+                    if g2 >= gt and g1 >= gt:
+                        continue
+                    if risk_mode == SEGMENT_RISK and _clearly_less(g1, g2):
+                        # The published rule takes path 2 whenever it is visible, which is
+                        # right only under the triangle inequality; integrated risk breaks
+                        # it (a shortcut over risky cells), so keep the cheaper path.
+                        try_path2 = False
+                    elif algo == PHI_STAR:
+                        th = ang[k]
+                        if th != th:  # not computed by UpdateBounds
+                            th = _angle_key(2 * psx, 2 * psy, 2 * (sxx - psx), 2 * (syy - psy), 2 * nx, 2 * ny)
+                        try_path2 = lbk <= th and th <= ubk
+                if try_path2:
+                    los_checks += 1
+                    ok = los_kernel(passable, psx, psy, nx, ny)
+                    if trace:
+                        n_ev = _record(ibuf, fbuf, n_ev, step, LOS_PASS if ok else LOS_FAIL, t, ps, np.nan, np.nan, w)
+                    if ok:
+                        cand = ps
+                        new_g = g2
+                    elif algo == PHI_STAR:
+                        guard_rejects += 1
+                if new_g < gt:
+                    g[t] = new_g
+                    parent[t] = cand
+                    i = pos[t]
+                    if i < 0:  # not open: first visit (an unvisited cell's g is inf), H is fixed per cell
+                        ht = math.sqrt(float((gx - nx) ** 2 + (gy - ny) ** 2))
+                        i = n_heap
+                        n_heap += 1
+                        kind = PUSH
+                    else:
+                        ht = hh[i]
+                        kind = UPDATE
+                    ft = new_g + kh * ht + (ke * risk[ny, nx] if node_risk else 0.0)
+                    _heap_up(hcell, hf, hh, pos, i, t, ft, ht)
+                    if trace:
+                        n_ev = _record(ibuf, fbuf, n_ev, step, kind, t, cand, new_g, ft, w)
+                        n_ev = _record(ibuf, fbuf, n_ev, step, PARENT, t, cand, new_g, ft, w)
 
     if found:
         path = _extract_path(parent, start, goal, w)
@@ -667,5 +783,5 @@ def search(passable, risk, sx, sy, gx, gy, kg, kh, ke, risk_mode, algo, trace,
     else:
         path = np.empty((0, 2), dtype=np.int64)
         g_goal = np.inf
-    _reset_workspace(touched, n_touched, g, fkey, parent, closed, pos)
+    _reset_workspace(touched, n_touched, g, parent, closed, pos)
     return found, path, g_goal, expanded, los_checks, guard_rejects, ibuf, fbuf, n_ev
