@@ -76,15 +76,17 @@ def los_kernel(passable: np.ndarray, x0: int, y0: int, x1: int, y1: int) -> bool
         return False
     dx = x1 - x0
     dy = y1 - y0
-    if abs(dx) >= abs(dy):
+    # a run-time flag, not the constants False/True: those would give _walk two specialisations
+    transposed = abs(dx) < abs(dy)
+    if not transposed:
         if dx < 0:
             x0, y0, dx, dy = x1, y1, -dx, -dy
         if dx == 0:
             return passable[y0, x0] != 0
-        return _walk(passable, x0, y0, dx, abs(dy), 1 if dy >= 0 else -1, False)
+        return _walk(passable, x0, y0, dx, abs(dy), 1 if dy >= 0 else -1, transposed)
     if dy < 0:
         x0, y0, dx, dy = x1, y1, -dx, -dy
-    return _walk(passable, y0, x0, dy, abs(dx), 1 if dx >= 0 else -1, True)
+    return _walk(passable, y0, x0, dy, abs(dx), 1 if dx >= 0 else -1, transposed)
 
 
 def cells_touched(a: tuple[int, int], b: tuple[int, int]) -> list[tuple[int, int]]:

@@ -43,6 +43,8 @@ _DY = np.array([0, 1, 0, -1, 1, 1, -1, -1], dtype=np.int64)
 
 
 # ----------------------------------------------------------------------------- heap
+# numba compiles a called function once per distinct argument types, so callers pass the
+# heap helpers int64 indices (``np.int64(pos[t])``, not the int32 element; not a literal 0).
 @njit(cache=True, nogil=True, inline="always", error_model="numpy")
 def _less(a, b, fkey, hkey):
     fa = fkey[a]
@@ -94,12 +96,21 @@ def _sift_down(heap, pos, i, n, fkey, hkey):
 
 # ---------------------------------------------------------------------------- trace
 @njit(cache=True, nogil=True, error_model="numpy")
-def _emit(ibuf, fbuf, n, step, kind, cell, par, g, f, w):
+def _append(ibuf, fbuf, n, step, kind, cell, par, g, f, w):
+    """Write event ``n`` (doubling the buffers when full); returns ``(ibuf, fbuf, n + 1)``.
+
+    Called through :func:`_emit` only, which gives it one signature. The copy into the
+    grown buffers is an element loop: a slice assignment would make numba compile the
+    formatting of its shape-mismatch error (seconds per signature, on the first run).
+    """
     if n >= ibuf.shape[0]:
         nb_i = np.empty((ibuf.shape[0] * 2, 6), dtype=np.int64)
         nb_f = np.empty((fbuf.shape[0] * 2, 2), dtype=np.float64)
-        nb_i[:n] = ibuf[:n]
-        nb_f[:n] = fbuf[:n]
+        for r in range(n):
+            for c in range(6):
+                nb_i[r, c] = ibuf[r, c]
+            nb_f[r, 0] = fbuf[r, 0]
+            nb_f[r, 1] = fbuf[r, 1]
         ibuf = nb_i
         fbuf = nb_f
     ibuf[n, 0] = step
@@ -115,6 +126,18 @@ def _emit(ibuf, fbuf, n, step, kind, cell, par, g, f, w):
     fbuf[n, 0] = g
     fbuf[n, 1] = f
     return ibuf, fbuf, n + 1
+
+
+@njit(cache=True, nogil=True, inline="always", error_model="numpy")
+def _emit(ibuf, fbuf, n, step, kind, cell, par, g, f, w):
+    """Append one trace event: ``(step, kind, cell, parent, g, f)``; returns ``(ibuf, fbuf, n + 1)``.
+
+    numba compiles a called function once per distinct argument types, and the call
+    sites pass literal constants (``0``, ``PUSH``) and int32 or int64 cells; inlined
+    here (before typing), the casts give :func:`_append` one signature for all of them.
+    """
+    return _append(ibuf, fbuf, np.int64(n), np.int64(step), np.int64(kind), np.int64(cell), np.int64(par),
+                   np.float64(g), np.float64(f), np.int64(w))
 
 
 # ------------------------------------------------------------------------ neighbours
@@ -360,14 +383,14 @@ def _update_bounds(s, start, parent, closed, bnd, wnd, passable, w, h, ang):
 
 
 # ----------------------------------------------------------------------- the search
-@njit(cache=True, nogil=True, error_model="numpy")
-def new_workspace(n_cells):
+def new_workspace(n_cells: int) -> tuple:
     """Per-cell work arrays for :func:`search`, in the clean state it expects and leaves.
 
     ``(g, fkey, hkey, parent, closed, pos, heap, bnd, wnd, touched)`` (``bnd``/``wnd``:
     Phi*'s bounds, see :func:`_update_bounds`). A search resets only the cells it
     touched before returning, so reusing a workspace across searches on grids of one
-    size saves allocating and filling ~60 bytes per cell each time.
+    size saves allocating and filling ~60 bytes per cell each time. Plain numpy: called
+    from Python only, it has nothing for numba to compile.
     """
     return (
         np.full(n_cells, np.inf), np.full(n_cells, np.inf), np.empty(n_cells),
@@ -532,7 +555,7 @@ def search(passable, risk, sx, sy, gx, gy, kg, kh, ke, risk_mode, algo, trace,
         if n_heap > 0:
             heap[0] = heap[n_heap]
             pos[heap[0]] = 0
-            _sift_down(heap, pos, 0, n_heap, fkey, hkey)
+            _sift_down(heap, pos, np.int64(0), n_heap, fkey, hkey)
         expanded += 1
         step = expanded
 
@@ -655,7 +678,7 @@ def search(passable, risk, sx, sy, gx, gy, kg, kh, ke, risk_mode, algo, trace,
                     _sift_up(heap, pos, n_heap - 1, fkey, hkey)
                     kind = PUSH
                 else:
-                    _sift_up(heap, pos, pos[t], fkey, hkey)
+                    _sift_up(heap, pos, np.int64(pos[t]), fkey, hkey)
                     kind = UPDATE
                 if trace:
                     ibuf, fbuf, n_ev = _emit(ibuf, fbuf, n_ev, step, kind, t, cand, new_g, fkey[t], w)

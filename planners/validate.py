@@ -203,7 +203,10 @@ def _preimage(c0: float, c1: float, c2: float, lo: float, hi: float, a: float, b
 def _push(buf: np.ndarray, n: int, p: float, a: float, b: float) -> np.ndarray:
     if n >= buf.shape[0]:
         nb = np.empty((buf.shape[0] * 2, 3))
-        nb[:n] = buf[:n]
+        for r in range(n):  # not nb[:n] = buf[:n]: numba would compile its shape-error message
+            nb[r, 0] = buf[r, 0]
+            nb[r, 1] = buf[r, 1]
+            nb[r, 2] = buf[r, 2]
         buf = nb
     buf[n, 0] = p
     buf[n, 1] = a
@@ -216,7 +219,7 @@ def _monotone_splits(bx, by, cx, cy, splits):
     """Sorted ``t`` in [0, 1] splitting a quadratic ``a + b t + c t²`` where x' or y' is zero.
 
     On each part both coordinates are monotone, so its bounding box is that of its ends.
-    ``splits`` is a 4-slot scratch array.
+    ``splits`` is a 4-slot scratch array, sorted in place; the result is a view of it.
     """
     ns = 0
     splits[ns] = 0.0
@@ -233,7 +236,14 @@ def _monotone_splits(bx, by, cx, cy, splits):
             ns += 1
     splits[ns] = 1.0
     ns += 1
-    return np.sort(splits[:ns])
+    for i in range(1, ns):  # insertion sort of <= 4 values: np.sort would compile a quicksort
+        v = splits[i]
+        j = i - 1
+        while j >= 0 and splits[j] > v:
+            splits[j + 1] = splits[j]
+            j -= 1
+        splits[j + 1] = v
+    return splits[:ns]
 
 
 @numba.njit(cache=True, inline="always")
@@ -286,7 +296,7 @@ def _contact_kernel(power: np.ndarray, forb: np.ndarray, eps: float) -> np.ndarr
                 else:
                     ok, ta, tb = _preimage(ay, by, cy, s0, s1, out_lo[j], out_hi[j])
                 if ok:
-                    buf = _push(buf, n, p, ta, tb)
+                    buf = _push(buf, np.int64(n), p, ta, tb)
                     n += 1
             c_lo, c_hi = _columns(_f(ax, bx, cx, s0), _f(ax, bx, cx, s1), eps, w)
             for col in range(c_lo, c_hi + 1):
@@ -295,7 +305,7 @@ def _contact_kernel(power: np.ndarray, forb: np.ndarray, eps: float) -> np.ndarr
                     if forb[row, col]:
                         ok2, tc, td = _preimage(ay, by, cy, ta, tb, row - 0.5 - eps, row + 0.5 + eps)
                         if ok2:
-                            buf = _push(buf, n, p, tc, td)
+                            buf = _push(buf, np.int64(n), p, tc, td)
                             n += 1
     return buf[:n]
 
