@@ -46,8 +46,8 @@ from numba import njit
 from .errors import PlanningError
 from .line_of_sight import los_kernel
 from .search_kernel import _DX, _DY
-from .search_kernel import _NO_BOUND, _angle_key, _emit, _sift_down, _sift_up, _update_bounds, stored_bounds
-from .trace import EXPAND, LOS_FAIL, LOS_PASS, PARENT, PUSH, UPDATE
+from .search_kernel import (_K_EXPAND, _K_LOS_FAIL, _K_LOS_PASS, _K_PARENT, _K_PUSH, _K_UPDATE, _NO_BOUND, _angle_key, _emit,
+                            _sift_down, _sift_up, _update_bounds, stored_bounds)
 
 __all__ = ["IncrementalPhiStar", "new_state", "replan"]
 
@@ -159,7 +159,8 @@ def _relax(s, k, root, passable, risk, w, tx, ty, kg, kh, ke, km, g, fkey, hkey,
             counts[0] += 1
             ok = los_kernel(passable, psx, psy, nx, ny)
             if trace:
-                ibuf, fbuf, n_ev = _emit(ibuf, fbuf, n_ev, step, LOS_PASS if ok else LOS_FAIL, t, ps, np.nan, np.nan, w)
+                ibuf, fbuf, n_ev = _emit(ibuf, fbuf, n_ev, step, _K_LOS_PASS if ok else _K_LOS_FAIL, t, np.int64(ps), np.nan,
+                                         np.nan, w)
             if ok:
                 cand = ps
                 new_g = g2
@@ -180,13 +181,13 @@ def _relax(s, k, root, passable, risk, w, tx, ty, kg, kh, ke, km, g, fkey, hkey,
             pos[t] = n
             nh[0] = n + 1
             _sift_up(heap, pos, n, fkey, hkey)
-            kind = PUSH
+            kind = _K_PUSH
         else:
             _sift_up(heap, pos, np.int64(pos[t]), fkey, hkey)
-            kind = UPDATE
+            kind = _K_UPDATE
         if trace:
-            ibuf, fbuf, n_ev = _emit(ibuf, fbuf, n_ev, step, kind, t, cand, new_g, fkey[t] - km, w)
-            ibuf, fbuf, n_ev = _emit(ibuf, fbuf, n_ev, step, PARENT, t, cand, new_g, fkey[t] - km, w)
+            ibuf, fbuf, n_ev = _emit(ibuf, fbuf, n_ev, step, kind, t, np.int64(cand), new_g, fkey[t] - km, w)
+            ibuf, fbuf, n_ev = _emit(ibuf, fbuf, n_ev, step, _K_PARENT, t, np.int64(cand), new_g, fkey[t] - km, w)
     return ibuf, fbuf, n_ev
 
 
@@ -227,13 +228,13 @@ def replan(passable, risk, rx, ry, tx, ty, kg, kh, ke, fresh, changed, trace,
     cap = 1024 if trace else 1
     ibuf = np.empty((cap, 6), dtype=np.int64)
     fbuf = np.empty((cap, 2), dtype=np.float64)
-    n_ev = 0
-    expanded = 0
+    n_ev = np.int64(0)
+    expanded = np.int64(0)  # int64 scalars, not literals: one compilation of _relax, _clear_subtree, _emit
     invalidated = 0
     path_rejects = 0
     stack = np.empty(n_cells, dtype=np.int32)
     cleared = np.empty(n_cells, dtype=np.int32)
-    n_cleared = 0
+    n_cleared = np.int64(0)
 
     if fresh:
         hx = float(tx - rx)
@@ -248,8 +249,8 @@ def replan(passable, risk, rx, ry, tx, ty, kg, kh, ke, fresh, changed, trace,
         nh[0] = 1
         kmv[0] = 0.0
         if trace:
-            ibuf, fbuf, n_ev = _emit(ibuf, fbuf, n_ev, 0, PUSH, root, root, 0.0, fkey[root], w)
-            ibuf, fbuf, n_ev = _emit(ibuf, fbuf, n_ev, 0, PARENT, root, root, 0.0, fkey[root], w)
+            ibuf, fbuf, n_ev = _emit(ibuf, fbuf, n_ev, np.int64(0), _K_PUSH, root, root, 0.0, fkey[root], w)
+            ibuf, fbuf, n_ev = _emit(ibuf, fbuf, n_ev, np.int64(0), _K_PARENT, root, root, 0.0, fkey[root], w)
     else:
         # 1. clear the local subtrees that may depend on the changed cells
         for i in range(changed.shape[0]):
@@ -292,7 +293,7 @@ def replan(passable, risk, rx, ry, tx, ty, kg, kh, ke, fresh, changed, trace,
                 ibuf, fbuf, n_ev = _relax(u, k ^ 2, root, passable, risk, w, tx, ty, kg, kh, ke, km, g, fkey, hkey, parent,
                                           local, pos, heap, lbk, ubk, nh, ang, counts, trace, ibuf, fbuf, n_ev, expanded)
         invalidated += n_cleared
-        n_cleared = 0
+        n_cleared = np.int64(0)
 
         # 3. best-first search until the target is closed
         while not closed[target] and nh[0] > 0:
@@ -316,7 +317,8 @@ def replan(passable, risk, rx, ry, tx, ty, kg, kh, ke, fresh, changed, trace,
             expanded += 1
             closed[s] = True
             if trace:
-                ibuf, fbuf, n_ev = _emit(ibuf, fbuf, n_ev, expanded, EXPAND, s, parent[s], g[s], fkey[s] - km, w)
+                ibuf, fbuf, n_ev = _emit(ibuf, fbuf, n_ev, expanded, _K_EXPAND, np.int64(s), np.int64(parent[s]), g[s],
+                                         fkey[s] - km, w)
             if s == target:
                 break
             lbk, ubk = _update_bounds(s, root, parent, closed, bnd, wnd, passable, w, h, ang)
@@ -326,7 +328,7 @@ def replan(passable, risk, rx, ry, tx, ty, kg, kh, ke, fresh, changed, trace,
                 t = s + _DX[k] + _DY[k] * w
                 if closed[t]:
                     continue
-                ibuf, fbuf, n_ev = _relax(s, k, root, passable, risk, w, tx, ty, kg, kh, ke, km, g, fkey, hkey, parent,
+                ibuf, fbuf, n_ev = _relax(np.int64(s), k, root, passable, risk, w, tx, ty, kg, kh, ke, km, g, fkey, hkey, parent,
                                           local, pos, heap, lbk, ubk, nh, ang, counts, trace, ibuf, fbuf, n_ev, expanded)
         if not closed[target]:
             break

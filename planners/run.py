@@ -5,6 +5,7 @@ from __future__ import annotations
 import functools
 import hashlib
 import json
+import time
 from dataclasses import dataclass, field
 from typing import Any, Sequence
 
@@ -20,7 +21,7 @@ from .search_result import SearchResult
 from .smoothing import smooth
 from .validate import ExactValidator, Verdict, validate_rounding
 
-__all__ = ["ApproachRecord", "Run", "make_run", "unplannable_run", "package_versions", "run_id_for", "VERDICT_KEYS"]
+__all__ = ["ApproachRecord", "Run", "make_run", "warm_approaches", "unplannable_run", "package_versions", "run_id_for", "VERDICT_KEYS"]
 
 #: The four verdicts kept per approach, in this order: (validator, safety).
 VERDICT_KEYS = (("rounding", True), ("rounding", False), ("exact", True), ("exact", False))
@@ -117,8 +118,6 @@ def make_run(
     pairs; default :data:`planners.bezier.DEFAULT_SMOOTHINGS`. When no path is found the run has
     no approaches (an empty tuple), and is still a record.
     """
-    import time
-
     clock = time.perf_counter
     t0 = clock()
     res = plan(env, start, goal, algorithm=algorithm, weights=weights, risk=risk, trace=trace)
@@ -131,22 +130,7 @@ def make_run(
         exact = ExactValidator(env)
         timing["exact_s"] += clock() - t
         for name, driver in pairs:
-            t = clock()
-            traj = smooth(res.path, name, env=env, exact=exact, driver=driver)
-            timing["smooth_s"] += clock() - t
-            verdicts = {}
-            for validator, safety in VERDICT_KEYS:
-                t = clock()
-                if validator == "rounding":
-                    verdicts[(validator, safety)] = validate_rounding(env, traj, safety=safety)
-                    timing["rounding_s"] += clock() - t
-                else:
-                    verdicts[(validator, safety)] = exact.validate(traj, safety=safety)
-                    timing["exact_s"] += clock() - t
-            t = clock()
-            metrics = shape_metrics(traj)
-            timing["metrics_s"] += clock() - t
-            records.append(ApproachRecord(traj, metrics, verdicts))
+            records.append(_approach(env, exact, res.path, name, driver, timing))
     timing["total_s"] = clock() - t0
     rid = run_id or run_id_for(env, start, goal, algorithm, weights, risk)
     return Run(
@@ -163,6 +147,44 @@ def make_run(
         config=dict(config or {}),
         timing=timing,
     )
+
+
+def _approach(env: Environment, exact: ExactValidator, path: np.ndarray, name: str, driver: str | None,
+              timing: dict[str, float]) -> ApproachRecord:
+    """Smooth ``path`` with one approach, validate it four ways and measure it; adds the seconds to ``timing``."""
+    clock = time.perf_counter
+    t = clock()
+    traj = smooth(path, name, env=env, exact=exact, driver=driver)
+    timing["smooth_s"] += clock() - t
+    verdicts = {}
+    for validator, safety in VERDICT_KEYS:
+        t = clock()
+        if validator == "rounding":
+            verdicts[(validator, safety)] = validate_rounding(env, traj, safety=safety)
+            timing["rounding_s"] += clock() - t
+        else:
+            verdicts[(validator, safety)] = exact.validate(traj, safety=safety)
+            timing["exact_s"] += clock() - t
+    t = clock()
+    metrics = shape_metrics(traj)
+    timing["metrics_s"] += clock() - t
+    return ApproachRecord(traj, metrics, verdicts)
+
+
+def warm_approaches() -> None:
+    """Compile (or load from numba's cache) every kernel that smoothing, validation and metrics call.
+
+    :func:`make_run`'s own calls after the search (:func:`_approach`, every default
+    approach), on a tiny open map: the arguments have the types of a real run's, so the
+    code numba caches here is the code a real run loads. ``tools.compile_note`` runs this
+    in a child process while the parent compiles the search, on a first run.
+    """
+    env = Environment(np.zeros((4, 4), dtype=np.int16), buffer=0)
+    exact = ExactValidator(env)
+    path = np.array([[0, 0], [3, 0], [3, 3]], dtype=np.int64)
+    timing = dict.fromkeys(("smooth_s", "rounding_s", "exact_s", "metrics_s"), 0.0)
+    for name, driver in DEFAULT_SMOOTHINGS:
+        _approach(env, exact, path, name, driver, timing)
 
 
 def unplannable_run(env: Environment, *, algorithm: str, weights, risk: str, run_id: str,

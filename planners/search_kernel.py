@@ -95,13 +95,21 @@ def _sift_down(heap, pos, i, n, fkey, hkey):
 
 
 # ---------------------------------------------------------------------------- trace
-@njit(cache=True, nogil=True, error_model="numpy")
-def _append(ibuf, fbuf, n, step, kind, cell, par, g, f, w):
-    """Write event ``n`` (doubling the buffers when full); returns ``(ibuf, fbuf, n + 1)``.
+# numba compiles a called function once per distinct argument types, and types a global
+# int as a literal of its value: _emit gets int64 scalars only, so that one compilation
+# serves every call site — the event kinds below, and np.int64(...) around a cell that
+# is an int32 array element (heap, parent) or a literal.
+_K_PUSH, _K_UPDATE, _K_EXPAND, _K_PARENT, _K_LOS_PASS, _K_LOS_FAIL = (
+    np.int64(k) for k in (PUSH, UPDATE, EXPAND, PARENT, LOS_PASS, LOS_FAIL))
 
-    Called through :func:`_emit` only, which gives it one signature. The copy into the
-    grown buffers is an element loop: a slice assignment would make numba compile the
-    formatting of its shape-mismatch error (seconds per signature, on the first run).
+
+@njit(cache=True, nogil=True, error_model="numpy")
+def _emit(ibuf, fbuf, n, step, kind, cell, par, g, f, w):
+    """Append one trace event ``(step, kind, cell, parent, g, f)``; returns ``(ibuf, fbuf, n + 1)``.
+
+    A full buffer is doubled. The copy into the new one is an element loop: a slice
+    assignment would make numba compile the formatting of its shape-mismatch error
+    (seconds, on the first run).
     """
     if n >= ibuf.shape[0]:
         nb_i = np.empty((ibuf.shape[0] * 2, 6), dtype=np.int64)
@@ -126,18 +134,6 @@ def _append(ibuf, fbuf, n, step, kind, cell, par, g, f, w):
     fbuf[n, 0] = g
     fbuf[n, 1] = f
     return ibuf, fbuf, n + 1
-
-
-@njit(cache=True, nogil=True, inline="always", error_model="numpy")
-def _emit(ibuf, fbuf, n, step, kind, cell, par, g, f, w):
-    """Append one trace event: ``(step, kind, cell, parent, g, f)``; returns ``(ibuf, fbuf, n + 1)``.
-
-    numba compiles a called function once per distinct argument types, and the call
-    sites pass literal constants (``0``, ``PUSH``) and int32 or int64 cells; inlined
-    here (before typing), the casts give :func:`_append` one signature for all of them.
-    """
-    return _append(ibuf, fbuf, np.int64(n), np.int64(step), np.int64(kind), np.int64(cell), np.int64(par),
-                   np.float64(g), np.float64(f), np.int64(w))
 
 
 # ------------------------------------------------------------------------ neighbours
@@ -465,7 +461,8 @@ def _repair_via_parents(s, p, best, best_t, passable, risk, risk_mode, w, kg, ke
         los_checks += 1
         ok = los_kernel(passable, qx, qy, sxx, syy)
         if trace:
-            ibuf, fbuf, n_ev = _emit(ibuf, fbuf, n_ev, step, LOS_PASS if ok else LOS_FAIL, s, q, np.nan, np.nan, w)
+            ibuf, fbuf, n_ev = _emit(ibuf, fbuf, n_ev, step, _K_LOS_PASS if ok else _K_LOS_FAIL, np.int64(s), np.int64(q),
+                                     np.nan, np.nan, w)
         if ok:
             best = v
             best_t = q
@@ -524,7 +521,7 @@ def search(passable, risk, sx, sy, gx, gy, kg, kh, ke, risk_mode, algo, trace,
     cap = 1024 if trace else 1
     ibuf = np.empty((cap, 6), dtype=np.int64)
     fbuf = np.empty((cap, 2), dtype=np.float64)
-    n_ev = 0
+    n_ev = np.int64(0)
     n_heap = 0
     lbk = -math.inf  # Phi*'s bounds of the node being expanded
     ubk = math.inf
@@ -545,8 +542,8 @@ def search(passable, risk, sx, sy, gx, gy, kg, kh, ke, risk_mode, algo, trace,
     pos[start] = 0
     n_heap = 1
     if trace:
-        ibuf, fbuf, n_ev = _emit(ibuf, fbuf, n_ev, 0, PUSH, start, start, 0.0, fkey[start], w)
-        ibuf, fbuf, n_ev = _emit(ibuf, fbuf, n_ev, 0, PARENT, start, start, 0.0, fkey[start], w)
+        ibuf, fbuf, n_ev = _emit(ibuf, fbuf, n_ev, np.int64(0), _K_PUSH, start, start, 0.0, fkey[start], w)
+        ibuf, fbuf, n_ev = _emit(ibuf, fbuf, n_ev, np.int64(0), _K_PARENT, start, start, 0.0, fkey[start], w)
 
     while n_heap > 0:
         s = heap[0]
@@ -565,7 +562,8 @@ def search(passable, risk, sx, sy, gx, gy, kg, kh, ke, risk_mode, algo, trace,
             los_checks += 1
             ok = los_kernel(passable, p % w, p // w, s % w, s // w)
             if trace:
-                ibuf, fbuf, n_ev = _emit(ibuf, fbuf, n_ev, step, LOS_PASS if ok else LOS_FAIL, s, p, np.nan, np.nan, w)
+                ibuf, fbuf, n_ev = _emit(ibuf, fbuf, n_ev, step, _K_LOS_PASS if ok else _K_LOS_FAIL, np.int64(s),
+                                         np.int64(p), np.nan, np.nan, w)
             if not ok:
                 # SetVertex's repair: the best closed neighbour, or (segment risk) its parent
                 best, best_t, n_nb = _best_closed_neighbour(
@@ -578,7 +576,7 @@ def search(passable, risk, sx, sy, gx, gy, kg, kh, ke, risk_mode, algo, trace,
                 parent[s] = best_t
                 fkey[s] = best + kh * hkey[s] + (ke * risk[s // w, s % w] if risk_mode == NODE_RISK else 0.0)
                 if trace:
-                    ibuf, fbuf, n_ev = _emit(ibuf, fbuf, n_ev, step, PARENT, s, best_t, g[s], fkey[s], w)
+                    ibuf, fbuf, n_ev = _emit(ibuf, fbuf, n_ev, step, _K_PARENT, np.int64(s), np.int64(best_t), g[s], fkey[s], w)
                 if risk_mode == SEGMENT_RISK and n_heap > 0 and _less(heap[0], s, fkey, hkey):
                     # The repaired g can be far above the assumed one; expanding s anyway
                     # would close it before open nodes that offer it a cheaper parent,
@@ -592,7 +590,7 @@ def search(passable, risk, sx, sy, gx, gy, kg, kh, ke, risk_mode, algo, trace,
 
         closed[s] = True
         if trace:
-            ibuf, fbuf, n_ev = _emit(ibuf, fbuf, n_ev, step, EXPAND, s, parent[s], g[s], fkey[s], w)
+            ibuf, fbuf, n_ev = _emit(ibuf, fbuf, n_ev, step, _K_EXPAND, np.int64(s), np.int64(parent[s]), g[s], fkey[s], w)
         if s == goal:
             found = True
             break
@@ -661,7 +659,8 @@ def search(passable, risk, sx, sy, gx, gy, kg, kh, ke, risk_mode, algo, trace,
                 los_checks += 1
                 ok = los_kernel(passable, psx, psy, nx, ny)
                 if trace:
-                    ibuf, fbuf, n_ev = _emit(ibuf, fbuf, n_ev, step, LOS_PASS if ok else LOS_FAIL, t, ps, np.nan, np.nan, w)
+                    ibuf, fbuf, n_ev = _emit(ibuf, fbuf, n_ev, step, _K_LOS_PASS if ok else _K_LOS_FAIL, t,
+                                             np.int64(ps), np.nan, np.nan, w)
                 if ok:
                     cand = ps
                     new_g = g2
@@ -676,13 +675,13 @@ def search(passable, risk, sx, sy, gx, gy, kg, kh, ke, risk_mode, algo, trace,
                     pos[t] = n_heap
                     n_heap += 1
                     _sift_up(heap, pos, n_heap - 1, fkey, hkey)
-                    kind = PUSH
+                    kind = _K_PUSH
                 else:
                     _sift_up(heap, pos, np.int64(pos[t]), fkey, hkey)
-                    kind = UPDATE
+                    kind = _K_UPDATE
                 if trace:
-                    ibuf, fbuf, n_ev = _emit(ibuf, fbuf, n_ev, step, kind, t, cand, new_g, fkey[t], w)
-                    ibuf, fbuf, n_ev = _emit(ibuf, fbuf, n_ev, step, PARENT, t, cand, new_g, fkey[t], w)
+                    ibuf, fbuf, n_ev = _emit(ibuf, fbuf, n_ev, step, kind, t, np.int64(cand), new_g, fkey[t], w)
+                    ibuf, fbuf, n_ev = _emit(ibuf, fbuf, n_ev, step, _K_PARENT, t, np.int64(cand), new_g, fkey[t], w)
 
     if found:
         path = _extract_path(parent, start, goal, w)

@@ -1,4 +1,5 @@
-"""Say so on stderr before numba compiles the kernels (the first run after an install or a change).
+"""Say so on stderr before numba compiles the kernels (the first run after an install or a change),
+and shorten that first run by compiling in two processes.
 
 numba compiles a kernel on its first call and caches the machine code beside the
 source (``cache=True``); a later process loads it in a fraction of a second. Whether the
@@ -6,14 +7,25 @@ cache holds a kernel is read from numba's cache index for it, which numba itself
 against the source file's stamp, so an edited module counts as not cached. The note is
 printed *before* the work starts, only when a kernel the command calls has no cached
 code.
+
+:func:`prepare_plan_kernels` is what ``uavplan plan`` calls before it plans: on a first
+run it starts a child process that compiles the
+smoothing, validation and metrics kernels (:data:`APPROACH_KERNELS`, through
+:func:`planners.run.warm_approaches`) and writes them to numba's cache — while this
+process compiles the search, then waits for the child, so the run that follows loads
+everything from the cache. numba writes each cache file to a temporary name and renames
+it into place, so a reader sees a whole file or none; were the child to fail, the parent
+compiles what is missing itself, as it would have anyway.
 """
 
 from __future__ import annotations
 
 import importlib
+import subprocess
 import sys
+from pathlib import Path
 
-__all__ = ["PLAN_KERNELS", "uncached_kernels", "note_first_compilation"]
+__all__ = ["PLAN_KERNELS", "APPROACH_KERNELS", "uncached_kernels", "note_first_compilation", "prepare_plan_kernels"]
 
 #: The kernels a ``plan`` calls from Python (module, function): the search, the Bézier
 #: evaluation, both validators and the shape metrics. Their callees compile with them.
@@ -25,6 +37,8 @@ PLAN_KERNELS = (
     ("planners.validate", "_clearance_kernel"),
     ("planners.metrics", "_max_deviation_kernel"),
 )
+#: The kernels of :data:`PLAN_KERNELS` that run after the search: compiled in the child process.
+APPROACH_KERNELS = PLAN_KERNELS[1:]
 
 _noted = False
 
@@ -56,5 +70,45 @@ def note_first_compilation(kernels=PLAN_KERNELS, stream=None) -> bool:
         return False
     _noted = True
     print("uavplan: compiling the planners with numba (first run after an install or a change only; "
-          "about 20-60 s) ...", file=stream or sys.stderr, flush=True)
+          "about 5-30 s) ...", file=stream or sys.stderr, flush=True)
     return True
+
+
+def _start_child() -> subprocess.Popen | None:
+    """A child process that compiles :data:`APPROACH_KERNELS` into numba's cache (None: not started).
+
+    It imports ``planners`` from where this process did (not from the working directory),
+    so both compile the same source files and share their cache entries.
+    """
+    import planners
+
+    root = str(Path(planners.__file__).resolve().parent.parent)
+    code = f"import sys; sys.path.insert(0, {root!r}); from planners.run import warm_approaches; warm_approaches()"
+    try:
+        return subprocess.Popen([sys.executable, "-c", code], stdin=subprocess.DEVNULL,
+                                stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    except OSError:  # no process to spare: this process compiles everything, as before
+        return None
+
+
+def prepare_plan_kernels(stream=None) -> bool:
+    """Load the kernels a plan calls, or on a first run compile them (note on stderr, two processes).
+
+    Returns whether a child process compiled the approach kernels. Whatever it leaves
+    uncompiled, the plan compiles on its first call, as without it.
+    """
+    from planners.search import warmup
+
+    note_first_compilation(stream=stream)
+    child = _start_child() if uncached_kernels(APPROACH_KERNELS) else None
+    if child is None:
+        warmup()
+        return False
+    try:
+        warmup()  # the search kernel, compiled (or loaded) here meanwhile
+        child.wait()
+    except BaseException:  # interrupted or failed: do not leave it compiling behind us
+        child.kill()
+        child.wait()
+        raise
+    return child.returncode == 0

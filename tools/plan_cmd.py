@@ -9,7 +9,7 @@ import os
 import sys
 from pathlib import Path
 
-from .compile_note import note_first_compilation
+from .compile_note import prepare_plan_kernels
 from .errors import UsageError
 from .flight_opts import (add_flight_arguments, check_flight_options, flight_cells, flight_header, flight_note,
                           flight_outputs, geotiff_environment, with_flight)
@@ -219,14 +219,14 @@ def run(args: argparse.Namespace) -> int:
         if args.campaign_size is None:
             raise UsageError("--campaign-seed: give the grid size of the run too (--campaign-size N)")
         density = {} if args.density is None else {"density": args.density}
-        note_first_compilation()
+        prepare_plan_kernels()
         run_ = reproduce_run(args.campaign_seed, args.index, size=args.campaign_size, algorithm=args.algorithm,
                              trace=not args.no_trace, risk=args.risk, buffer=args.buffer, altitude=args.altitude,
                              **weights, **density)
         return _finish(args, run_)
     env, start, goal, env_config = environment_from_args(args)
     config.update(env_config)
-    note_first_compilation()
+    prepare_plan_kernels()
     run_ = make_run(env, start, goal, algorithm=args.algorithm, risk=args.risk,
                     trace=not args.no_trace, config=config, **weights)
     return _finish(args, run_)
