@@ -1,8 +1,16 @@
-"""Measurements that need a fresh process: first-call overhead, peak memory, recording.
+"""Measurements that need a fresh process: first-call overhead, cold start, peak memory, recording.
 
 The driver functions (``first_call``, ``memory``, ``recording``) start
 ``python -m benchmarks.fresh WORKER ...`` once per measurement and read one JSON
 line from its stdout; a worker that fails reports its error instead of stopping the suite.
+
+``cold_start`` measures issue #11's two figures as a user meets them: the first
+``uavplan plan`` after install (the real CLI default, recording, in a fresh process on
+an empty numba cache) against :data:`COLD_TARGET_S`, and a warm ``import planners`` plus
+first ``plan()`` (a fresh process, the cache filled) against :data:`WARM_TARGET_S`;
+``python -m benchmarks.fresh coldstart`` prints them as PASS/MISS lines
+(:func:`cold_start_targets`), with CPU time (user + sys, the compile child included)
+beside the wall time, since the machine may be shared.
 """
 
 from __future__ import annotations
@@ -17,7 +25,8 @@ import tempfile
 import time
 from pathlib import Path
 
-__all__ = ["first_call", "memory", "recording", "ROOT"]
+__all__ = ["first_call", "cold_start", "cold_start_targets", "COLD_TARGET_S", "WARM_TARGET_S", "memory", "recording",
+           "ROOT"]
 
 ROOT = Path(__file__).resolve().parent.parent
 _T0 = time.perf_counter()
@@ -58,6 +67,98 @@ def first_call(*, quick: bool = False) -> dict:
             runs = [_spawn(["firstcall", lib], env_extra={"NUMBA_CACHE_DIR": cache}) for _ in range(2)]
         out[lib] = runs
     return out
+
+
+#: Issue #11: the first ``uavplan plan`` after install, and a warm import plus first plan (seconds).
+COLD_TARGET_S = 8.0
+WARM_TARGET_S = 1.0
+
+#: A warm import plus first plan, as a user's script does it; prints its in-process seconds.
+_LIBRARY_FIRST_PLAN = (
+    "import json, time; t0 = time.perf_counter()\n"
+    "from planners import Environment, plan\n"
+    "t1 = time.perf_counter(); env = Environment.random(50, 7, keep_clear=((5, 5), (45, 45)))\n"
+    "r = plan(env, (5, 5), (45, 45)); t2 = time.perf_counter()\n"
+    "print(json.dumps({'import_s': t1 - t0, 'first_plan_s': t2 - t1, 'found': bool(r.found)}))\n"
+)
+
+
+def _timed(argv: list[str], env_extra: dict[str, str], timeout: float = 600) -> dict:
+    """Run ``argv`` in a fresh process: wall seconds, CPU seconds (user + sys, its children included), exit code."""
+    import resource
+
+    env = dict(os.environ)
+    env["PYTHONPATH"] = str(ROOT) + (os.pathsep + env["PYTHONPATH"] if env.get("PYTHONPATH") else "")
+    env.update(env_extra)
+    before = resource.getrusage(resource.RUSAGE_CHILDREN)
+    t0 = time.perf_counter()
+    try:
+        p = subprocess.run(argv, cwd=ROOT, env=env, capture_output=True, text=True, timeout=timeout)
+    except subprocess.TimeoutExpired:
+        return {"error": f"timed out after {timeout:.0f} s"}
+    wall = time.perf_counter() - t0
+    after = resource.getrusage(resource.RUSAGE_CHILDREN)
+    out = {"wall_s": wall, "cpu_s": (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime),
+           "exit": p.returncode}
+    if p.returncode != 0:
+        out["error"] = " | ".join((p.stderr or p.stdout).strip().splitlines()[-3:])
+    lines = [ln for ln in p.stdout.splitlines() if ln.startswith("{")]
+    if lines:
+        out.update(json.loads(lines[-1]))
+    return out
+
+
+def cold_start(*, rounds: int = 1) -> dict:
+    """Issue #11's figures, ``rounds`` times each on a new empty numba cache (temporary ``NUMBA_CACHE_DIR``).
+
+    Per round: ``uavplan plan`` (the CLI default: random 50×50, Phi*, traced, recorded) on
+    the empty cache — the first run after install; the same again (warm); ``uavplan plan
+    --no-record`` (warm); and a warm ``import planners`` + first ``plan()`` in a script.
+    """
+    cli = [sys.executable, "-m", "tools.cli", "plan"]
+    out: dict = {"load": _load(), "rounds": []}
+    for _ in range(rounds):
+        with tempfile.TemporaryDirectory(prefix="uavplan-numba-") as cache, \
+                tempfile.TemporaryDirectory(prefix="uavplan-runs-") as runs:
+            env = {"NUMBA_CACHE_DIR": cache}
+            out["rounds"].append({
+                "cli_cold": _timed(cli + ["--out", runs], env),
+                "cli_warm": _timed(cli + ["--out", runs], env),
+                "cli_warm_no_record": _timed(cli + ["--no-record"], env),
+                "library_warm": _timed([sys.executable, "-c", _LIBRARY_FIRST_PLAN], env),
+            })
+    out["load_after"] = _load()
+    return out
+
+
+def _load() -> str:
+    try:
+        return " ".join(Path("/proc/loadavg").read_text().split()[:3])
+    except OSError:
+        return "unknown"
+
+
+def cold_start_targets(d: dict) -> list[tuple[str, str, str, bool | None]]:
+    """``(target, measured, threshold, pass)`` rows of :func:`cold_start`'s result (medians over its rounds)."""
+    import statistics
+
+    rows = []
+    for key, what, limit in (
+        ("cli_cold", "first `uavplan plan` after install (empty numba cache, CLI default, recording)", COLD_TARGET_S),
+        ("library_warm", "warm `import planners` + first `plan()` (fresh process, cache filled)", WARM_TARGET_S),
+        ("cli_warm", "warm `uavplan plan` (fresh process, cache filled, recording)", WARM_TARGET_S),
+        ("cli_warm_no_record", "warm `uavplan plan --no-record` (fresh process, cache filled)", WARM_TARGET_S),
+    ):
+        ms = [r[key] for r in d["rounds"]]
+        bad = [m["error"] for m in ms if "error" in m]
+        if bad:
+            rows.append((what, f"error: {bad[0][:80]}", f"≤ {limit:g} s", None))
+            continue
+        wall = statistics.median(m["wall_s"] for m in ms)
+        cpu = statistics.median(m["cpu_s"] for m in ms)
+        rows.append((what, f"{wall:.2f} s wall, {cpu:.2f} s CPU (median of {len(ms)})", f"≤ {limit:g} s",
+                     wall <= limit))
+    return rows
 
 
 def _python_startup() -> float:
@@ -335,9 +436,16 @@ def _split_record(run) -> dict:
 
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(prog="python -m benchmarks.fresh", description=__doc__)
-    ap.add_argument("worker", choices=["firstcall", "memory", "recording"])
+    ap.add_argument("worker", choices=["coldstart", "firstcall", "memory", "recording"],
+                    help="coldstart: measure and print issue #11's figures (the others are workers)")
     ap.add_argument("args", nargs="*")
     a = ap.parse_args(argv)
+    if a.worker == "coldstart":
+        d = cold_start(rounds=int(a.args[0]) if a.args else 1)
+        for name, measured, limit, ok in cold_start_targets(d):
+            print(f"{'n/a' if ok is None else 'PASS' if ok else 'MISS'}  {name}: {measured} (target {limit})")
+        print(f"load average before / after: {d['load']} / {d['load_after']}")
+        return 0
     if a.worker == "firstcall":
         out = _worker_firstcall(a.args[0])
     elif a.worker == "memory":

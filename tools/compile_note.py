@@ -21,6 +21,7 @@ compiles what is missing itself, as it would have anyway.
 from __future__ import annotations
 
 import importlib
+import os
 import subprocess
 import sys
 from pathlib import Path
@@ -100,7 +101,8 @@ def prepare_plan_kernels(stream=None) -> bool:
     from planners.search import warmup
 
     note_first_compilation(stream=stream)
-    child = _start_child() if uncached_kernels(APPROACH_KERNELS) else None
+    spare_cpu = len(os.sched_getaffinity(0)) > 1 if hasattr(os, "sched_getaffinity") else (os.cpu_count() or 1) > 1
+    child = _start_child() if spare_cpu and uncached_kernels(APPROACH_KERNELS) else None
     if child is None:
         warmup()
         return False

@@ -184,6 +184,25 @@ def test_determinism_and_trace_does_not_change_result(algorithm):
     assert r1.trace is None and r2.trace is not None
 
 
+@pytest.mark.parametrize("algorithm", ["a_star", "basic_theta_star", "phi_star"])
+def test_a_long_trace_survives_the_buffer_growth(algorithm):
+    # The kernel's trace buffers start at 1024 events and double when full (an element-wise
+    # copy). Thousands of events here: the first one, and every path cell's expansion, must
+    # come through the copies intact — its g is the path's own length to it (kg = 1, no risk).
+    env = Environment.random(100, seed=4, keep_clear=((2, 2), (97, 97)))
+    res = plan(env, (2, 2), (97, 97), algorithm=algorithm, weights=(1.0, 1.0, 0.0), trace=True)
+    tr = res.trace
+    assert res.found and len(tr) > 4 * 1024
+    assert (tr.step[0], EVENT_KINDS[tr.kind[0]], tuple(tr.cell[0]), tuple(tr.parent[0]), tr.g[0]) == (
+        0, "push", (2, 2), (2, 2), 0.0)
+    assert tr.f[0] == math.hypot(95, 95)
+    counts = tr.counts()
+    assert counts["expand"] == res.expanded and counts["los_pass"] + counts["los_fail"] == res.los_checks
+    expanded_g = {tuple(c): g for c, g, k in zip(tr.cell, tr.g, tr.kind) if EVENT_KINDS[k] == "expand"}
+    for i in range(len(res.path)):
+        assert expanded_g[tuple(res.path[i])] == pytest.approx(path_length(res.path[: i + 1]), rel=1e-12, abs=1e-12)
+
+
 @pytest.mark.parametrize("algorithm", ALGOS)
 def test_trace_is_consistent(algorithm):
     env = Environment.random(40, seed=3, keep_clear=((2, 2), (37, 37)))

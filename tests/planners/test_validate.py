@@ -377,3 +377,23 @@ def test_compare_agree_outcomes():
     c = compare(validate_rounding(env, hit), ev.validate(hit))
     assert c.outcome == "agree_fail" and c.contact_intervals.shape == (0, 3)
     assert isinstance(ev.validate(free), Verdict)
+
+
+def test_monotone_splits_are_the_sorted_turning_points():
+    # Oracle: the t in (0, 1) where x' = b_x + 2 c_x t or y' vanishes, with 0 and 1, sorted by Python.
+    from planners.validate import _monotone_splits
+
+    rng = np.random.default_rng(11)
+    seen_both_orders = set()
+    for _ in range(400):
+        bx, by, cx, cy = rng.normal(size=4)
+        if rng.random() < 0.1:
+            cx = 0.0
+        want = [0.0, 1.0]
+        turns = [-b / (2.0 * c) for b, c in ((bx, cx), (by, cy)) if c != 0.0]
+        want += [t for t in turns if 0.0 < t < 1.0]
+        if len(want) == 4:
+            seen_both_orders.add(want[2] < want[3])
+        got = _monotone_splits(bx, by, cx, cy, np.empty(4))
+        assert got.tolist() == sorted(want)
+    assert seen_both_orders == {True, False}  # both turning points inside, in either order

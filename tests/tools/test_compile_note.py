@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import os
 import subprocess
 import sys
@@ -13,10 +14,14 @@ COMPILE_ONE = ("import numpy as np; from planners.metrics import _max_deviation_
                "k(np.zeros((1, 3, 2)), np.zeros((2, 2)), 1e-10)")
 
 
-def _py(code: str, cache: str) -> str:
+def _stdout(code: str, cache: str) -> str:
     env = {**os.environ, "PYTHONPATH": str(ROOT), "NUMBA_CACHE_DIR": cache}
     return subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True, env=env,
-                          timeout=300).stdout.split()
+                          timeout=600).stdout
+
+
+def _py(code: str, cache: str) -> list[str]:
+    return _stdout(code, cache).split()
 
 
 def test_an_empty_cache_lists_every_kernel_and_a_compiled_one_drops_out(tmp_path):
@@ -38,3 +43,50 @@ def test_the_note_is_printed_once_and_only_when_something_will_compile(monkeypat
     assert note.note_first_compilation() is True
     assert note.note_first_compilation() is False
     assert capsys.readouterr().err.count("compiling the planners with numba") == 1
+
+
+FIRST_RUN = """
+import importlib, json, pkgutil
+import planners
+import tools.compile_note as note
+from planners import Environment, plan
+from planners.run import make_run
+from planners.unknown import fly
+
+out = {"child_ok": note.prepare_plan_kernels()}
+env = Environment.random(50, 7, keep_clear=((5, 5), (45, 45)))
+make_run(env, (5, 5), (45, 45))  # what `uavplan plan` does next
+out["approach"] = {}
+for module, name in note.APPROACH_KERNELS:
+    st = getattr(importlib.import_module(module), name).stats
+    out["approach"][f"{module}.{name}"] = [sum(st.cache_hits.values()), sum(st.cache_misses.values())]
+for algorithm in ("a_star", "basic_theta_star", "lazy_theta_star", "phi_star"):
+    for risk in ("node", "segment"):
+        for trace in (False, True):
+            plan(env, (5, 5), (45, 45), algorithm=algorithm, risk=risk, trace=trace)
+for trace in (False, True):
+    fly(env, (5, 5), (45, 45), sensor_radius=6.0, trace=trace)  # Incremental Phi*
+out["entries"] = {}
+for m in pkgutil.iter_modules(planners.__path__):
+    mod = importlib.import_module("planners." + m.name)
+    for k, v in vars(mod).items():
+        if hasattr(v, "_cache") and getattr(v, "__module__", None) == mod.__name__:
+            out["entries"][f"{mod.__name__}.{k}"] = len(v._cache._cache_file._load_index())
+print(json.dumps(out))
+"""
+
+
+def test_a_first_plan_compiles_each_kernel_once_the_approach_kernels_in_the_child(tmp_path):
+    # On an empty cache, prepare_plan_kernels has a child process compile the smoothing,
+    # validation and metrics kernels: the run that follows must load every one of them
+    # from numba's cache (a miss means the child compiled other argument types, or nothing).
+    # Then every planner, traced or not, and Incremental Phi*: numba's cache index of each
+    # kernel and helper — written by whichever process compiled it — holds one signature
+    # (a literal or an int32 argument would add a second, compiled again on a first run).
+    out = json.loads(_stdout(FIRST_RUN, str(tmp_path)).splitlines()[-1])
+    assert out["child_ok"] is True
+    assert out["approach"] and all(hits >= 1 and misses == 0 for hits, misses in out["approach"].values()), out["approach"]
+    compiled = {k: n for k, n in out["entries"].items() if n}
+    assert {"planners.search_kernel.search", "planners.search_kernel._emit", "planners.validate._push",
+            "planners.line_of_sight._walk", "planners.incremental_phi_star._relax"} <= set(compiled)
+    assert all(n == 1 for n in compiled.values()), {k: n for k, n in compiled.items() if n != 1}
