@@ -1,8 +1,9 @@
 """uavplan's recording layer: ``Run`` records to Rerun streams and MCAP archives, and archives back to runs.
 
 Entity paths, timelines, topics and schemas live in :mod:`uavlog.schema` and are
-documented in ``docs/recording.md``. The Rerun side (``log_run``, ``record_run``, ...)
-is imported on first use, so archive-only work does not pay for importing rerun.
+documented in ``docs/recording.md``. Every name but ``schema`` and
+``tables`` is imported on first use, so archive-only work does not pay for importing rerun,
+and work that touches no archive not for MCAP.
 """
 
 from __future__ import annotations
@@ -11,16 +12,20 @@ from importlib import import_module
 from typing import Any
 
 from . import schema
-from .archive import ArchiveWriter, RunNotFound, list_runs, read_campaign, read_run, read_runs, write_runs
-from .equality import run_differences, runs_equal
-from .flights import FlightRun, flights_equal, make_flight_run, read_flights, write_flights
-from .errors import ArchiveError, CorruptArchive, TruncatedArchive, TruncatedArchiveWarning
-from .integrity import ArchiveCheck, check_archive, verify_archive
-from .screenshot import ScreenshotError, graphics_available, screenshot_rrd
-from .steps import StepLayout, step_layout
 from .tables import tables  # the function shadows its module here: import the rest with `from uavlog.tables import ...`
 
+#: Every other public name, imported from its module on first use (PEP 562): ``import uavlog``
+#: (which ``uavlog.errors`` or ``uavlog.palette`` implies) then costs no MCAP, archive or
+#: Rerun imports — ``uavplan plan --no-record`` needs none of them.
 _LAZY = {
+    **dict.fromkeys(("ArchiveWriter", "RunNotFound", "list_runs", "read_campaign", "read_run", "read_runs",
+                     "write_runs"), "archive"),
+    **dict.fromkeys(("run_differences", "runs_equal"), "equality"),
+    **dict.fromkeys(("FlightRun", "flights_equal", "make_flight_run", "read_flights", "write_flights"), "flights"),
+    **dict.fromkeys(("ArchiveError", "CorruptArchive", "TruncatedArchive", "TruncatedArchiveWarning"), "errors"),
+    **dict.fromkeys(("ArchiveCheck", "check_archive", "verify_archive"), "integrity"),
+    **dict.fromkeys(("ScreenshotError", "graphics_available", "screenshot_rrd"), "screenshot"),
+    **dict.fromkeys(("StepLayout", "step_layout"), "steps"),
     "log_run": "rerun_log", "default_blueprint": "rerun_log",
     "record_run": "record", "save_rrd": "record", "stream_run": "record", "LiveStream": "record",
     "log_flight": "flight_log", "record_flight": "flight_log", "save_flight_rrd": "flight_log", "stream_flight": "flight_log",

@@ -19,17 +19,19 @@ Examples
 
 from __future__ import annotations
 
+import functools
 import json
 import os
 import struct
 from collections.abc import Iterable, Iterator
 from pathlib import Path
-from typing import Any
-
-import pyarrow as pa
+from typing import TYPE_CHECKING, Any
 
 from .errors import ArchiveError
 from .rows import VERDICT_COLUMNS, approach_rows
+
+if TYPE_CHECKING:
+    import pyarrow as pa
 
 __all__ = ["RUNS_SCHEMA", "APPROACHES_SCHEMA", "DISAGREEMENTS_SCHEMA", "SCHEMAS", "FORMATS", "BATCH_RUNS",
            "tables", "run_batches", "disagreement_batches", "archive_batches", "write_tables", "is_recheck_archive",
@@ -40,45 +42,65 @@ BATCH_RUNS = 500
 #: What :func:`write_tables` writes.
 FORMATS = ("parquet", "csv")
 
-_F64, _I64, _STR, _BOOL = pa.float64(), pa.int64(), pa.string(), pa.bool_()
 
-#: One row per run. ``size`` is the side of a random grid (``None`` for a map), ``map``
-#: the map's name (``None`` for a random grid); ``width``/``height`` are always set.
-#: ``group`` is the report's group (``30x30``, or the campaign's map group).
-RUNS_SCHEMA = pa.schema([
-    ("run_index", _I64), ("run_id", _STR), ("group", _STR),
-    ("env_kind", _STR), ("size", _I64), ("map", _STR), ("width", _I64), ("height", _I64),
-    ("env_seed", _I64), ("density", _F64), ("altitude", _I64), ("buffer", _I64),
-    ("algorithm", _STR), ("kg", _F64), ("kh", _F64), ("ke", _F64), ("risk", _STR),
-    ("start_x", _I64), ("start_y", _I64), ("goal_x", _I64), ("goal_y", _I64),
-    ("found", _BOOL), ("length", _F64), ("cost", _F64), ("expanded", _I64), ("los_checks", _I64),
-    ("runtime_s", _F64),
-])
+@functools.cache
+def _schemas() -> dict[str, "pa.Schema"]:
+    """``RUNS_SCHEMA``, ``APPROACHES_SCHEMA``, ``DISAGREEMENTS_SCHEMA`` by table name, built on first use.
 
-#: One row per run × approach (no rows for a run without a path). The four verdicts
-#: (:data:`uavlog.rows.VERDICT_COLUMNS`) are booleans; ``driver`` is the validator that
-#: drove an adaptive approach (``None`` for the fixed ones).
-APPROACHES_SCHEMA = pa.schema([
-    ("run_index", _I64), ("run_id", _STR), ("group", _STR), ("algorithm", _STR), ("risk", _STR),
-    ("approach", _STR), ("driver", _STR),
-    *((name, _BOOL) for name, _ in VERDICT_COLUMNS),
-    ("length", _F64), ("max_curvature", _F64), ("heading_change", _F64), ("max_deviation", _F64),
-    ("clearance_safety", _F64), ("clearance", _F64), ("iterations", _I64), ("converged", _BOOL),
-])
+    pyarrow is imported here, not with the module: ``import uavlog`` (every command) does not
+    pay for it, only work that makes tables.
+    """
+    import pyarrow as pa
 
-#: One row per contact interval of a recheck disagreement (``disagreement`` numbers the
-#: disagreement in its archive; one without a contact interval, a false positive, has one
-#: row with null contact columns). ``cell_x``/``cell_y`` is the first forbidden cell whose
-#: closed square holds the contact point, ``cells`` every such cell as ``x,y`` pairs.
-DISAGREEMENTS_SCHEMA = pa.schema([
-    ("disagreement", _I64), ("run_index", _I64), ("run_id", _STR), ("approach", _STR), ("safety", _BOOL),
-    ("outcome", _STR), ("clearance", _F64), ("archived_exact_ok", _BOOL),
-    ("piece", _I64), ("t_start", _F64), ("t_end", _F64), ("sample_before", _I64), ("sample_after", _I64),
-    ("contact_x", _F64), ("contact_y", _F64), ("cell_x", _I64), ("cell_y", _I64), ("cells", _STR),
-])
+    _F64, _I64, _STR, _BOOL = pa.float64(), pa.int64(), pa.string(), pa.bool_()
 
-SCHEMAS: dict[str, pa.Schema] = {"runs": RUNS_SCHEMA, "approaches": APPROACHES_SCHEMA,
-                                 "disagreements": DISAGREEMENTS_SCHEMA}
+    #: One row per run. ``size`` is the side of a random grid (``None`` for a map), ``map``
+    #: the map's name (``None`` for a random grid); ``width``/``height`` are always set.
+    #: ``group`` is the report's group (``30x30``, or the campaign's map group).
+    RUNS_SCHEMA = pa.schema([
+        ("run_index", _I64), ("run_id", _STR), ("group", _STR),
+        ("env_kind", _STR), ("size", _I64), ("map", _STR), ("width", _I64), ("height", _I64),
+        ("env_seed", _I64), ("density", _F64), ("altitude", _I64), ("buffer", _I64),
+        ("algorithm", _STR), ("kg", _F64), ("kh", _F64), ("ke", _F64), ("risk", _STR),
+        ("start_x", _I64), ("start_y", _I64), ("goal_x", _I64), ("goal_y", _I64),
+        ("found", _BOOL), ("length", _F64), ("cost", _F64), ("expanded", _I64), ("los_checks", _I64),
+        ("runtime_s", _F64),
+    ])
+
+    #: One row per run × approach (no rows for a run without a path). The four verdicts
+    #: (:data:`uavlog.rows.VERDICT_COLUMNS`) are booleans; ``driver`` is the validator that
+    #: drove an adaptive approach (``None`` for the fixed ones).
+    APPROACHES_SCHEMA = pa.schema([
+        ("run_index", _I64), ("run_id", _STR), ("group", _STR), ("algorithm", _STR), ("risk", _STR),
+        ("approach", _STR), ("driver", _STR),
+        *((name, _BOOL) for name, _ in VERDICT_COLUMNS),
+        ("length", _F64), ("max_curvature", _F64), ("heading_change", _F64), ("max_deviation", _F64),
+        ("clearance_safety", _F64), ("clearance", _F64), ("iterations", _I64), ("converged", _BOOL),
+    ])
+
+    #: One row per contact interval of a recheck disagreement (``disagreement`` numbers the
+    #: disagreement in its archive; one without a contact interval, a false positive, has one
+    #: row with null contact columns). ``cell_x``/``cell_y`` is the first forbidden cell whose
+    #: closed square holds the contact point, ``cells`` every such cell as ``x,y`` pairs.
+    DISAGREEMENTS_SCHEMA = pa.schema([
+        ("disagreement", _I64), ("run_index", _I64), ("run_id", _STR), ("approach", _STR), ("safety", _BOOL),
+        ("outcome", _STR), ("clearance", _F64), ("archived_exact_ok", _BOOL),
+        ("piece", _I64), ("t_start", _F64), ("t_end", _F64), ("sample_before", _I64), ("sample_after", _I64),
+        ("contact_x", _F64), ("contact_y", _F64), ("cell_x", _I64), ("cell_y", _I64), ("cells", _STR),
+    ])
+
+    return {"runs": RUNS_SCHEMA, "approaches": APPROACHES_SCHEMA, "disagreements": DISAGREEMENTS_SCHEMA}
+
+
+_SCHEMA_NAMES = {"RUNS_SCHEMA": "runs", "APPROACHES_SCHEMA": "approaches", "DISAGREEMENTS_SCHEMA": "disagreements"}
+
+
+def __getattr__(name: str) -> Any:  # the schemas and SCHEMAS, as module attributes (PEP 562)
+    if name == "SCHEMAS":
+        return _schemas()
+    if name in _SCHEMA_NAMES:
+        return _schemas()[_SCHEMA_NAMES[name]]
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 
 
 def approach_driver(trajectory: Any) -> str | None:
@@ -119,7 +141,9 @@ def _approach_rows(run: Any, index: int) -> Iterator[dict[str, Any]]:
 
 
 def _batch(name: str, rows: list[dict[str, Any]]) -> pa.RecordBatch:
-    return pa.RecordBatch.from_pylist(rows, schema=SCHEMAS[name])
+    import pyarrow as pa
+
+    return pa.RecordBatch.from_pylist(rows, schema=_schemas()[name])
 
 
 def run_batches(runs: Iterable[Any], *, batch_runs: int = BATCH_RUNS) -> Iterator[tuple[str, pa.RecordBatch]]:
@@ -226,7 +250,9 @@ def tables(path: str | os.PathLike) -> dict[str, pa.Table]:
     parts: dict[str, list[pa.RecordBatch]] = {}
     for name, batch in archive_batches(path):
         parts.setdefault(name, []).append(batch)
-    return {name: pa.Table.from_batches(b, schema=SCHEMAS[name]) for name, b in parts.items()}
+    import pyarrow as pa
+
+    return {name: pa.Table.from_batches(b, schema=_schemas()[name]) for name, b in parts.items()}
 
 
 class _Sink:
@@ -235,7 +261,7 @@ class _Sink:
     def __init__(self, out: Path, name: str, fmt: str) -> None:
         self.path = out / f"{name}.{fmt}"
         self.tmp = out / f"{name}.{fmt}.partial"
-        schema = SCHEMAS[name]
+        schema = _schemas()[name]
         if fmt == "parquet":
             import pyarrow.parquet as pq
 
