@@ -85,8 +85,8 @@ def _heap_remove(heap, pos, nh, c, fkey, hkey):
     last = heap[n]
     heap[i] = last
     pos[last] = i
-    _sift_up(heap, pos, np.int64(i), fkey, hkey)
-    _sift_down(heap, pos, np.int64(pos[last]), n, fkey, hkey)
+    _sift_up(heap, pos, i, fkey, hkey)
+    _sift_down(heap, pos, pos[last], n, fkey, hkey)
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
@@ -183,7 +183,7 @@ def _relax(s, k, root, passable, risk, w, tx, ty, kg, kh, ke, km, g, fkey, hkey,
             _sift_up(heap, pos, n, fkey, hkey)
             kind = _K_PUSH
         else:
-            _sift_up(heap, pos, np.int64(pos[t]), fkey, hkey)
+            _sift_up(heap, pos, pos[t], fkey, hkey)
             kind = _K_UPDATE
         if trace:
             ibuf, fbuf, n_ev = _emit(ibuf, fbuf, n_ev, step, kind, t, np.int64(cand), new_g, fkey[t] - km, w)
@@ -305,7 +305,7 @@ def replan(passable, risk, rx, ry, tx, ty, kg, kh, ke, fresh, changed, trace,
             if fv > fkey[s] or (fv == fkey[s] and hv > hkey[s]):
                 fkey[s] = fv
                 hkey[s] = hv
-                _sift_down(heap, pos, np.int64(0), nh[0], fkey, hkey)
+                _sift_down(heap, pos, 0, nh[0], fkey, hkey)
                 continue
             n = nh[0] - 1
             nh[0] = n
@@ -313,7 +313,7 @@ def replan(passable, risk, rx, ry, tx, ty, kg, kh, ke, fresh, changed, trace,
             if n > 0:
                 heap[0] = heap[n]
                 pos[heap[0]] = 0
-                _sift_down(heap, pos, np.int64(0), n, fkey, hkey)
+                _sift_down(heap, pos, 0, n, fkey, hkey)
             expanded += 1
             closed[s] = True
             if trace:

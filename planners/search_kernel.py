@@ -43,8 +43,9 @@ _DY = np.array([0, 1, 0, -1, 1, 1, -1, -1], dtype=np.int64)
 
 
 # ----------------------------------------------------------------------------- heap
-# numba compiles a called function once per distinct argument types, so callers pass the
-# heap helpers int64 indices (``np.int64(pos[t])``, not the int32 element; not a literal 0).
+# The heap helpers are compiled for the index types their call sites pass (int32 elements of
+# pos, int64 counts, a literal 0): a second, small compilation each, kept because casting
+# the hot loop's int32 index to int64 measured up to ~5 % slower on Basic Theta*.
 @njit(cache=True, nogil=True, inline="always", error_model="numpy")
 def _less(a, b, fkey, hkey):
     fa = fkey[a]
@@ -552,7 +553,7 @@ def search(passable, risk, sx, sy, gx, gy, kg, kh, ke, risk_mode, algo, trace,
         if n_heap > 0:
             heap[0] = heap[n_heap]
             pos[heap[0]] = 0
-            _sift_down(heap, pos, np.int64(0), n_heap, fkey, hkey)
+            _sift_down(heap, pos, 0, n_heap, fkey, hkey)
         expanded += 1
         step = expanded
 
@@ -677,7 +678,7 @@ def search(passable, risk, sx, sy, gx, gy, kg, kh, ke, risk_mode, algo, trace,
                     _sift_up(heap, pos, n_heap - 1, fkey, hkey)
                     kind = _K_PUSH
                 else:
-                    _sift_up(heap, pos, np.int64(pos[t]), fkey, hkey)
+                    _sift_up(heap, pos, pos[t], fkey, hkey)
                     kind = _K_UPDATE
                 if trace:
                     ibuf, fbuf, n_ev = _emit(ibuf, fbuf, n_ev, step, kind, t, np.int64(cand), new_g, fkey[t], w)

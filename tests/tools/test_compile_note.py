@@ -89,4 +89,7 @@ def test_a_first_plan_compiles_each_kernel_once_the_approach_kernels_in_the_chil
     compiled = {k: n for k, n in out["entries"].items() if n}
     assert {"planners.search_kernel.search", "planners.search_kernel._emit", "planners.validate._push",
             "planners.line_of_sight._walk", "planners.incremental_phi_star._relax"} <= set(compiled)
-    assert all(n == 1 for n in compiled.values()), {k: n for k, n in compiled.items() if n != 1}
+    # deliberate pairs (docs/design.md): the line-of-sight walk for transposed = False and True;
+    # the heap helpers for the hot loop's int32 index beside an int64 (or literal 0) one
+    pairs = {"planners.line_of_sight._walk", "planners.search_kernel._sift_up", "planners.search_kernel._sift_down"}
+    assert compiled == {k: 2 if k in pairs else 1 for k in compiled}
