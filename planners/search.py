@@ -61,7 +61,7 @@ def warmup() -> float:
     """Load (or compile) the search kernel once; returns the seconds it took (0 once warm).
 
     :func:`plan` calls it before timing its first search, so ``runtime_s`` never
-    includes numba's cache load (~0.4 s) or a first compilation (~10 s, once per install).
+    includes numba's cache load (~0.3 s) or a first compilation (~6 s of CPU, once per install).
     """
     global _warm_s
     if _warm_s is not None:
