@@ -35,6 +35,7 @@ PLAN_KERNELS = (
     ("planners.bezier", "_evaluate"),
     ("planners.validate", "_true_classes"),
     ("planners.validate", "_contact_kernel"),
+    ("planners.validate", "_merge"),
     ("planners.validate", "_clearance_kernel"),
     ("planners.metrics", "_max_deviation_kernel"),
 )

@@ -53,9 +53,24 @@ from planners import Environment, plan
 from planners.run import make_run
 from planners.unknown import fly
 
+from numba.core import event
+
+
+class Compiled(event.Listener):  # every compilation numba starts (a cache load is none)
+    names = []
+
+    def on_start(self, ev):
+        self.names.append(ev.data["dispatcher"].py_func.__qualname__)
+
+    def on_end(self, ev):
+        pass
+
+
 out = {"child_ok": note.prepare_plan_kernels()}
 env = Environment.random(50, 7, keep_clear=((5, 5), (45, 45)))
-make_run(env, (5, 5), (45, 45))  # what `uavplan plan` does next
+with event.install_listener("numba:compile", Compiled()):
+    make_run(env, (5, 5), (45, 45))  # what `uavplan plan` does next
+out["compiled_by_the_run"] = Compiled.names
 out["approach"] = {}
 for module, name in note.APPROACH_KERNELS:
     st = getattr(importlib.import_module(module), name).stats
@@ -85,6 +100,7 @@ def test_a_first_plan_compiles_each_kernel_once_the_approach_kernels_in_the_chil
     # (a literal or an int32 argument would add a second, compiled again on a first run).
     out = json.loads(_stdout(FIRST_RUN, str(tmp_path)).splitlines()[-1])
     assert out["child_ok"] is True
+    assert out["compiled_by_the_run"] == []
     assert out["approach"] and all(hits >= 1 and misses == 0 for hits, misses in out["approach"].values()), out["approach"]
     compiled = {k: n for k, n in out["entries"].items() if n}
     assert {"planners.search_kernel.search", "planners.search_kernel._emit", "planners.validate._push",
