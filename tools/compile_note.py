@@ -15,7 +15,8 @@ smoothing, validation and metrics kernels (:data:`APPROACH_KERNELS`, through
 process compiles the search, then waits for the child, so the run that follows loads
 everything from the cache. numba writes each cache file to a temporary name and renames
 it into place, so a reader sees a whole file or none; were the child to fail, the parent
-compiles what is missing itself, as it would have anyway.
+compiles what is missing itself, as it would have anyway. Only with a CPU to spare
+(:func:`_spare_cpu`): on a busy machine one process compiles everything.
 """
 
 from __future__ import annotations
@@ -93,6 +94,21 @@ def _start_child() -> subprocess.Popen | None:
         return None
 
 
+def _spare_cpu() -> bool:
+    """Whether the child would find idle CPU: this process's CPUs, less its own, less the 1-minute load, > 1/4.
+
+    Without (one CPU, or a machine busy with other work) a child only competes with this
+    process and costs its own start-up (~1 s of CPU): measured slower than compiling
+    everything here.
+    """
+    cpus = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else (os.cpu_count() or 1)
+    try:
+        load = os.getloadavg()[0]
+    except OSError:  # no load average on this system: go by the CPU count
+        load = 0.0
+    return cpus - 1 - load > 0.25
+
+
 def prepare_plan_kernels(stream=None) -> bool:
     """Load the kernels a plan calls, or on a first run compile them (note on stderr, two processes).
 
@@ -102,8 +118,7 @@ def prepare_plan_kernels(stream=None) -> bool:
     from planners.search import warmup
 
     note_first_compilation(stream=stream)
-    spare_cpu = len(os.sched_getaffinity(0)) > 1 if hasattr(os, "sched_getaffinity") else (os.cpu_count() or 1) > 1
-    child = _start_child() if spare_cpu and uncached_kernels(APPROACH_KERNELS) else None
+    child = _start_child() if uncached_kernels(APPROACH_KERNELS) and _spare_cpu() else None
     if child is None:
         warmup()
         return False

@@ -7,6 +7,8 @@ import os
 import subprocess
 import sys
 
+import pytest
+
 from tests.tools.conftest import ROOT
 
 CHECK = "from tools.compile_note import uncached_kernels; print(' '.join(uncached_kernels()))"
@@ -66,6 +68,7 @@ class Compiled(event.Listener):  # every compilation numba starts (a cache load 
         pass
 
 
+note._spare_cpu = lambda: True  # whatever else the machine is doing meanwhile
 out = {"child_ok": note.prepare_plan_kernels()}
 env = Environment.random(50, 7, keep_clear=((5, 5), (45, 45)))
 with event.install_listener("numba:compile", Compiled()):
@@ -109,3 +112,25 @@ def test_a_first_plan_compiles_each_kernel_once_the_approach_kernels_in_the_chil
     # the heap helpers for the hot loop's int32 index beside an int64 (or literal 0) one
     pairs = {"planners.line_of_sight._walk", "planners.search_kernel._sift_up", "planners.search_kernel._sift_down"}
     assert compiled == {k: 2 if k in pairs else 1 for k in compiled}
+
+
+def test_a_child_only_with_a_cpu_to_spare(monkeypatch):
+    import tools.compile_note as note
+
+    for cpus, load, spare in ((2, 0.3, True), (2, 0.8, False), (2, 1.5, False), (1, 0.0, False), (4, 2.5, True), (4, 2.8, False)):
+        monkeypatch.setattr(os, "sched_getaffinity", lambda pid, n=cpus: set(range(n)))
+        monkeypatch.setattr(os, "getloadavg", lambda v=load: (v, v, v))
+        assert note._spare_cpu() is spare, (cpus, load)
+
+
+def test_without_a_spare_cpu_this_process_compiles_everything(monkeypatch):
+    import planners.search
+    import tools.compile_note as note
+
+    warmed = []
+    monkeypatch.setattr(note, "_noted", True)  # no note here
+    monkeypatch.setattr(note, "uncached_kernels", lambda kernels=None: ["planners.validate._merge"])
+    monkeypatch.setattr(note, "_spare_cpu", lambda: False)
+    monkeypatch.setattr(note, "_start_child", lambda: pytest.fail("a child was started"))
+    monkeypatch.setattr(planners.search, "warmup", lambda: warmed.append(1))
+    assert note.prepare_plan_kernels() is False and warmed == [1]
