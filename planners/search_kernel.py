@@ -462,8 +462,8 @@ def _repair_via_parents(s, p, best, best_t, passable, risk, risk_mode, w, kg, ke
         los_checks += 1
         ok = los_kernel(passable, qx, qy, sxx, syy)
         if trace:
-            ibuf, fbuf, n_ev = _emit(ibuf, fbuf, n_ev, step, _K_LOS_PASS if ok else _K_LOS_FAIL, np.int64(s), np.int64(q),
-                                     np.nan, np.nan, w)
+            ibuf, fbuf, n_ev = _emit(ibuf, fbuf, n_ev, step, _K_LOS_PASS if ok else _K_LOS_FAIL, np.int64(s),
+                                     np.int64(q), np.nan, np.nan, w)
         if ok:
             best = v
             best_t = q
@@ -577,7 +577,8 @@ def search(passable, risk, sx, sy, gx, gy, kg, kh, ke, risk_mode, algo, trace,
                 parent[s] = best_t
                 fkey[s] = best + kh * hkey[s] + (ke * risk[s // w, s % w] if risk_mode == NODE_RISK else 0.0)
                 if trace:
-                    ibuf, fbuf, n_ev = _emit(ibuf, fbuf, n_ev, step, _K_PARENT, np.int64(s), np.int64(best_t), g[s], fkey[s], w)
+                    ibuf, fbuf, n_ev = _emit(ibuf, fbuf, n_ev, step, _K_PARENT, np.int64(s), np.int64(best_t), g[s],
+                                             fkey[s], w)
                 if risk_mode == SEGMENT_RISK and n_heap > 0 and _less(heap[0], s, fkey, hkey):
                     # The repaired g can be far above the assumed one; expanding s anyway
                     # would close it before open nodes that offer it a cheaper parent,
@@ -591,7 +592,8 @@ def search(passable, risk, sx, sy, gx, gy, kg, kh, ke, risk_mode, algo, trace,
 
         closed[s] = True
         if trace:
-            ibuf, fbuf, n_ev = _emit(ibuf, fbuf, n_ev, step, _K_EXPAND, np.int64(s), np.int64(parent[s]), g[s], fkey[s], w)
+            ibuf, fbuf, n_ev = _emit(ibuf, fbuf, n_ev, step, _K_EXPAND, np.int64(s), np.int64(parent[s]), g[s],
+                                     fkey[s], w)
         if s == goal:
             found = True
             break
