@@ -76,6 +76,9 @@ def los_kernel(passable: np.ndarray, x0: int, y0: int, x1: int, y1: int) -> bool
         return False
     dx = x1 - x0
     dy = y1 - y0
+    # transposed is passed as the constant False or True: numba compiles _walk for each (the one
+    # deliberate pair of specialisations, docs/design.md), and the walk's inner test folds —
+    # a run-time flag there costs the line-of-sight test ~10 % (measured).
     if abs(dx) >= abs(dy):
         if dx < 0:
             x0, y0, dx, dy = x1, y1, -dx, -dy

@@ -9,7 +9,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from . import search_kernel as _k
-from .cost import DEFAULT_WEIGHTS, check_risk, check_weights, path_length, path_risk
+from .cost import DEFAULT_WEIGHTS, _path_risk, check_risk, check_weights, path_length, path_risk
 from .errors import PlanningError
 from .grid import CLASS_NAMES, Environment, cell_inside
 from .search_result import SearchResult
@@ -61,7 +61,7 @@ def warmup() -> float:
     """Load (or compile) the search kernel once; returns the seconds it took (0 once warm).
 
     :func:`plan` calls it before timing its first search, so ``runtime_s`` never
-    includes numba's cache load (~0.4 s) or a first compilation (~10 s, once per install).
+    includes numba's cache load (~0.3 s) or a first compilation (~6 s of CPU, once per install).
     """
     global _warm_s
     if _warm_s is not None:
@@ -73,6 +73,9 @@ def warmup() -> float:
     zero.setflags(write=False)
     for traced in (False, True):
         _k.search(one, zero, 0, 0, 0, 0, 1.0, 1.0, 0.0, _k.NODE_RISK, _k.PHI_STAR, traced, *_k.new_workspace(1))
+    two = np.zeros((2, 2), dtype=np.int64)  # plan()'s summaries of the path it returns, as it calls them
+    path_length(two)
+    _path_risk(zero, two)
     _warm_s = time.perf_counter() - t0
     return _warm_s
 

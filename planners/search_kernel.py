@@ -100,6 +100,8 @@ def _sift_down(heap, pos, i, n, fkey, hkey):
 # instead of two per-cell arrays at scattered cells, and the four children of i
 # (4i+1 .. 4i+4) are adjacent. Entries are ordered on (f, h, cell) — a strict total
 # order, so the pops (and every search result) are those of any other correct heap.
+# Cells reach these helpers as int64 (np.int64 around an int32 array element), so that
+# each compiles once (see _K_PUSH below).
 @njit(cache=True, nogil=True, error_model="numpy")
 def _key_less(fa, ha, a, fb, hb, b):
     """Whether entry ``(fa, ha, a)`` comes before ``(fb, hb, b)``: on f, then h, then the cell."""
@@ -108,6 +110,12 @@ def _key_less(fa, ha, a, fb, hb, b):
     if ha != hb:
         return ha < hb
     return a < b
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
+def _entry_less(hcell, hf, hh, i, j):
+    """Whether the heap's entry at position ``i`` comes before the one at ``j``."""
+    return _key_less(hf[i], hh[i], np.int64(hcell[i]), hf[j], hh[j], np.int64(hcell[j]))
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
@@ -123,9 +131,9 @@ def _heap_up(hcell, hf, hh, pos, i, c, f, hv):
     """Place cell ``c`` with key ``(f, hv)`` at position ``i`` (a hole) and move it up."""
     while i > 0:
         p = (i - 1) >> 2
-        if not _key_less(f, hv, c, hf[p], hh[p], hcell[p]):
+        if not _key_less(f, hv, c, hf[p], hh[p], np.int64(hcell[p])):
             break
-        _heap_put(hcell, hf, hh, pos, i, hcell[p], hf[p], hh[p])
+        _heap_put(hcell, hf, hh, pos, i, np.int64(hcell[p]), hf[p], hh[p])
         i = p
     _heap_put(hcell, hf, hh, pos, i, c, f, hv)
 
@@ -133,25 +141,25 @@ def _heap_up(hcell, hf, hh, pos, i, c, f, hv):
 @njit(cache=True, nogil=True, error_model="numpy")
 def _heap_down(hcell, hf, hh, pos, n):
     """Fill the hole at the root of a heap of ``n`` entries with its entry ``n`` (the old last one)."""
-    c = hcell[n]
+    c = np.int64(hcell[n])
     f = hf[n]
     hv = hh[n]
-    i = 0
+    i = np.int64(0)
     while True:
         b = 4 * i + 1
         if b >= n:
             break
         if b + 4 <= n:  # four children: the least of two pairs' least (the order is strict: one least)
-            b1 = b + 1 if _key_less(hf[b + 1], hh[b + 1], hcell[b + 1], hf[b], hh[b], hcell[b]) else b
-            b2 = b + 3 if _key_less(hf[b + 3], hh[b + 3], hcell[b + 3], hf[b + 2], hh[b + 2], hcell[b + 2]) else b + 2
-            b = b2 if _key_less(hf[b2], hh[b2], hcell[b2], hf[b1], hh[b1], hcell[b1]) else b1
+            b1 = b + 1 if _entry_less(hcell, hf, hh, b + 1, b) else b
+            b2 = b + 3 if _entry_less(hcell, hf, hh, b + 3, b + 2) else b + 2
+            b = b2 if _entry_less(hcell, hf, hh, b2, b1) else b1
         else:
             for j in range(b + 1, n):
-                if _key_less(hf[j], hh[j], hcell[j], hf[b], hh[b], hcell[b]):
+                if _entry_less(hcell, hf, hh, j, b):
                     b = j
-        if not _key_less(hf[b], hh[b], hcell[b], f, hv, c):
+        if not _key_less(hf[b], hh[b], np.int64(hcell[b]), f, hv, c):
             break
-        _heap_put(hcell, hf, hh, pos, i, hcell[b], hf[b], hh[b])
+        _heap_put(hcell, hf, hh, pos, i, np.int64(hcell[b]), hf[b], hh[b])
         i = b
     _heap_put(hcell, hf, hh, pos, i, c, f, hv)
 
@@ -162,6 +170,13 @@ def _heap_down(hcell, hf, hh, pos, n):
 #: and the new parent (1); the expansion (1); per neighbour (8) a line-of-sight check
 #: and a push or update with its parent (3).
 _STEP_EVENTS = 1 + 8 + 1 + 1 + 8 * 3
+
+# numba compiles a called function once per distinct argument types, and types a global
+# int as a literal of its value: _record and _emit get int64 scalars only, so that one
+# compilation serves every call site — the event kinds below, and np.int64(...) around a
+# cell that is an int32 array element (heap, parent) or a literal.
+_K_PUSH, _K_UPDATE, _K_EXPAND, _K_PARENT, _K_LOS_PASS, _K_LOS_FAIL = (
+    np.int64(k) for k in (PUSH, UPDATE, EXPAND, PARENT, LOS_PASS, LOS_FAIL))
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
@@ -174,8 +189,13 @@ def _trace_room(ibuf, fbuf, n, need):
         cap *= 2
     nb_i = np.empty((cap, 6), dtype=np.int64)
     nb_f = np.empty((cap, 2), dtype=np.float64)
-    nb_i[:n] = ibuf[:n]
-    nb_f[:n] = fbuf[:n]
+    # an element loop: a slice assignment would make numba compile the formatting of
+    # its shape-mismatch error (seconds, on the first run)
+    for r in range(n):
+        for c in range(6):
+            nb_i[r, c] = ibuf[r, c]
+        nb_f[r, 0] = fbuf[r, 0]
+        nb_f[r, 1] = fbuf[r, 1]
     return nb_i, nb_f
 
 
@@ -208,7 +228,7 @@ def _record(ibuf, fbuf, n, step, kind, cell, par, g, f, w):
 @njit(cache=True, nogil=True, error_model="numpy")
 def _emit(ibuf, fbuf, n, step, kind, cell, par, g, f, w):
     """Append event ``n``, growing the buffers if full; returns ``(ibuf, fbuf, n + 1)``."""
-    ibuf, fbuf = _trace_room(ibuf, fbuf, n, 1)
+    ibuf, fbuf = _trace_room(ibuf, fbuf, n, np.int64(1))
     return ibuf, fbuf, _record(ibuf, fbuf, n, step, kind, cell, par, g, f, w)
 
 
@@ -463,8 +483,7 @@ def _update_bounds(s, start, parent, closed, bnd, wnd, passable, w, h, ang):
 
 
 # ----------------------------------------------------------------------- the search
-@njit(cache=True, nogil=True, error_model="numpy")
-def new_workspace(n_cells):
+def new_workspace(n_cells: int) -> tuple:
     """Per-cell work arrays for :func:`search`, in the clean state it expects and leaves.
 
     ``(g, parent, closed, pos, hcell, hf, hh, bnd, wnd, touched)``: per cell its g, parent,
@@ -472,7 +491,7 @@ def new_workspace(n_cells):
     :func:`_heap_up`); ``bnd``/``wnd``: Phi*'s bounds, see :func:`_update_bounds`. A
     search resets only the cells it touched before returning, so reusing a workspace
     across searches on grids of one size saves allocating and filling ~60 bytes per
-    cell each time.
+    cell each time. Plain numpy: called from Python only, it has nothing for numba to compile.
     """
     return (
         np.full(n_cells, np.inf), np.full(n_cells, -1, dtype=np.int32), np.zeros(n_cells, dtype=np.bool_),
@@ -546,7 +565,8 @@ def _repair_via_parents(s, p, best, best_t, passable, risk, risk_mode, w, kg, ke
         los_checks += 1
         ok = los_kernel(passable, qx, qy, sxx, syy)
         if trace:
-            n_ev = _record(ibuf, fbuf, n_ev, step, LOS_PASS if ok else LOS_FAIL, s, q, np.nan, np.nan, w)
+            n_ev = _record(ibuf, fbuf, n_ev, step, _K_LOS_PASS if ok else _K_LOS_FAIL,
+                           np.int64(s), np.int64(q), np.nan, np.nan, w)
         if ok:
             best = v
             best_t = q
@@ -606,7 +626,7 @@ def search(passable, risk, sx, sy, gx, gy, kg, kh, ke, risk_mode, algo, trace,
     cap = 1024 if trace else 1
     ibuf = np.empty((cap, 6), dtype=np.int64)
     fbuf = np.empty((cap, 2), dtype=np.float64)
-    n_ev = 0
+    n_ev = np.int64(0)
     n_heap = 0
     lbk = -math.inf  # Phi*'s bounds of the node being expanded
     ubk = math.inf
@@ -628,15 +648,15 @@ def search(passable, risk, sx, sy, gx, gy, kg, kh, ke, risk_mode, algo, trace,
     pos[start] = 0
     n_heap = 1
     if trace:
-        n_ev = _record(ibuf, fbuf, n_ev, 0, PUSH, start, start, 0.0, fs, w)
-        n_ev = _record(ibuf, fbuf, n_ev, 0, PARENT, start, start, 0.0, fs, w)
+        n_ev = _record(ibuf, fbuf, n_ev, np.int64(0), _K_PUSH, np.int64(start), np.int64(start), 0.0, fs, w)
+        n_ev = _record(ibuf, fbuf, n_ev, np.int64(0), _K_PARENT, np.int64(start), np.int64(start), 0.0, fs, w)
 
     while n_heap > 0 and not found:
         # The trace buffers are replaced (grown) only out here, never inside the steps' loop:
         # numba counts references to a loop's reassigned arrays at every iteration, which
         # would cost the untraced search about a third of its time.
         if trace:
-            ibuf, fbuf = _trace_room(ibuf, fbuf, n_ev, _STEP_EVENTS)
+            ibuf, fbuf = _trace_room(ibuf, fbuf, n_ev, np.int64(_STEP_EVENTS))
         while n_heap > 0:
             if trace and n_ev + _STEP_EVENTS > ibuf.shape[0]:
                 break  # a step might not fit: grow the buffers
@@ -656,7 +676,8 @@ def search(passable, risk, sx, sy, gx, gy, kg, kh, ke, risk_mode, algo, trace,
                 los_checks += 1
                 ok = los_kernel(passable, p % w, p // w, s % w, s // w)
                 if trace:
-                    n_ev = _record(ibuf, fbuf, n_ev, step, LOS_PASS if ok else LOS_FAIL, s, p, np.nan, np.nan, w)
+                    n_ev = _record(ibuf, fbuf, n_ev, step, _K_LOS_PASS if ok else _K_LOS_FAIL,
+                                   np.int64(s), np.int64(p), np.nan, np.nan, w)
                 if not ok:
                     # SetVertex's repair: the best closed neighbour, or (segment risk) its parent
                     best, best_t, n_nb = _best_closed_neighbour(
@@ -669,19 +690,20 @@ def search(passable, risk, sx, sy, gx, gy, kg, kh, ke, risk_mode, algo, trace,
                     parent[s] = best_t
                     fs = best + kh * hs + (ke * risk[s // w, s % w] if risk_mode == NODE_RISK else 0.0)
                     if trace:
-                        n_ev = _record(ibuf, fbuf, n_ev, step, PARENT, s, best_t, g[s], fs, w)
-                    if risk_mode == SEGMENT_RISK and n_heap > 0 and _key_less(hf[0], hh[0], hcell[0], fs, hs, s):
+                        n_ev = _record(ibuf, fbuf, n_ev, step, _K_PARENT, np.int64(s), np.int64(best_t), g[s], fs, w)
+                    if (risk_mode == SEGMENT_RISK and n_heap > 0
+                            and _key_less(hf[0], hh[0], np.int64(hcell[0]), fs, hs, np.int64(s))):
                         # The repaired g can be far above the assumed one; expanding s anyway
                         # would close it before open nodes that offer it a cheaper parent,
                         # for good. Back into the open list, its parent now confirmed.
-                        _heap_up(hcell, hf, hh, pos, n_heap, s, fs, hs)
+                        _heap_up(hcell, hf, hh, pos, n_heap, np.int64(s), fs, hs)
                         n_heap += 1
                         expanded -= 1  # popped, not expanded
                         continue
 
             closed[s] = True
             if trace:
-                n_ev = _record(ibuf, fbuf, n_ev, step, EXPAND, s, parent[s], g[s], fs, w)
+                n_ev = _record(ibuf, fbuf, n_ev, step, _K_EXPAND, np.int64(s), np.int64(parent[s]), g[s], fs, w)
             if s == goal:
                 found = True
                 break
@@ -753,7 +775,8 @@ def search(passable, risk, sx, sy, gx, gy, kg, kh, ke, risk_mode, algo, trace,
                     los_checks += 1
                     ok = los_kernel(passable, psx, psy, nx, ny)
                     if trace:
-                        n_ev = _record(ibuf, fbuf, n_ev, step, LOS_PASS if ok else LOS_FAIL, t, ps, np.nan, np.nan, w)
+                        n_ev = _record(ibuf, fbuf, n_ev, step, _K_LOS_PASS if ok else _K_LOS_FAIL,
+                                       np.int64(t), np.int64(ps), np.nan, np.nan, w)
                     if ok:
                         cand = ps
                         new_g = g2
@@ -767,15 +790,15 @@ def search(passable, risk, sx, sy, gx, gy, kg, kh, ke, risk_mode, algo, trace,
                         ht = math.sqrt(float((gx - nx) ** 2 + (gy - ny) ** 2))
                         i = n_heap
                         n_heap += 1
-                        kind = PUSH
+                        kind = _K_PUSH
                     else:
                         ht = hh[i]
-                        kind = UPDATE
+                        kind = _K_UPDATE
                     ft = new_g + kh * ht + (ke * risk[ny, nx] if node_risk else 0.0)
                     _heap_up(hcell, hf, hh, pos, i, t, ft, ht)
                     if trace:
-                        n_ev = _record(ibuf, fbuf, n_ev, step, kind, t, cand, new_g, ft, w)
-                        n_ev = _record(ibuf, fbuf, n_ev, step, PARENT, t, cand, new_g, ft, w)
+                        n_ev = _record(ibuf, fbuf, n_ev, step, kind, np.int64(t), np.int64(cand), new_g, ft, w)
+                        n_ev = _record(ibuf, fbuf, n_ev, step, _K_PARENT, np.int64(t), np.int64(cand), new_g, ft, w)
 
     if found:
         path = _extract_path(parent, start, goal, w)
