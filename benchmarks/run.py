@@ -9,8 +9,11 @@ planners interleaved in one process; (2) the paper's default environments, ours
 only, with the paper's weights; (3) MovingAI maps, a few hundred scenarios each,
 ours vs pathplanning (python-motion-planning on a handful), and our A* against
 each scenario's octile optimum; (4) peak memory of one 512×512 plan; (5) first-call
-overhead in fresh processes; (6) the recording path (Rerun + MCAP). Then the targets,
-printed as pass/miss. Progress goes to stderr, results to stdout.
+overhead in fresh processes, and the cold start (the first ``uavplan plan`` on an empty
+numba cache, then warm); (6) the recording path (Rerun + MCAP). Then the targets,
+printed as pass/miss. The campaign's figures (campaign + report, the work after the
+search, report/diff/recheck summary times, peak RSS) come from
+``python -m benchmarks.campaign_throughput``. Progress goes to stderr, results to stdout.
 """
 
 from __future__ import annotations
@@ -40,6 +43,8 @@ PRIOR_MS = {"pathplanning/theta_star": 3.1, "pathplanning/lazy_theta_star": 2.9,
 MAPS = ("arena", "den101d", "Berlin_0_256", "random512-20-0")
 #: The issue's speed target: every planner at most this fraction of pathplanning's theta_star time.
 PEER_TARGET = 0.8
+#: Peak RSS of the traced 512×512 Phi* plan (the memory section's case) at afc59c1, before issue #11's work.
+MEMORY_BEFORE_KIB = 219868
 FAMILY_OF_OURS = {"theta": "basic_theta_star", "lazy": "lazy_theta_star", "astar": "a_star", "phi": "phi_star"}
 
 
@@ -344,6 +349,23 @@ class Suite:
                        "All our algorithms share one compiled kernel, so only the first plan of a process pays.")
         self.table("first_call", t)
 
+    # ---------------------------------------------------------- 5b. cold start
+    def cold_start(self) -> None:
+        log("cold start: the first `uavplan plan` on an empty numba cache, then warm (fresh processes)")
+        d = fresh.cold_start(rounds=1 if self.quick else 3)
+        self.data["cold_start"] = d
+        t = Table("Cold and warm start, fresh processes (each round on a new empty numba cache)",
+                  ["round", "first `uavplan plan`", "warm `uavplan plan`", "warm `plan --no-record`",
+                   "warm import + first `plan()`"])
+        keys = ("cli_cold", "cli_warm", "cli_warm_no_record", "library_warm")
+        for i, r in enumerate(d["rounds"]):
+            t.add(i + 1, *(r[k].get("error", "")[:40] or f"{r[k]['wall_s']:.2f} s ({r[k]['cpu_s']:.2f} s CPU)"
+                           for k in keys))
+        t.notes.append(f"Load average before / after: {d['load']} / {d['load_after']}. CPU includes the child "
+                       "process that compiles the approach kernels beside the search on a first run (only when a "
+                       "CPU is spare).")
+        self.table("cold_start", t)
+
     # ------------------------------------------------------------ 6. recording
     def recording(self) -> None:
         log("recording path (fresh process)")
@@ -412,6 +434,15 @@ class Suite:
                 med = statistics.median(tr)
                 res.append((f"512×512 MovingAI {algo}: median over {len(tr)} scenarios of t / pp theta_star",
                             f"{med:.2f}×", f"≤ {PEER_TARGET:.2f}×", med <= PEER_TARGET))
+        if "cold_start" in self.data:
+            res.extend(fresh.cold_start_targets(self.data["cold_start"]))
+        mem = [r for r in self.data.get("memory", []) if r.get("algorithm") == "phi_star" and r.get("trace")
+               and r.get("library") == "ours" and "error" not in r]
+        if mem:
+            peak = mem[0]["peak_rss_kib"] if mem[0].get("hwm_reset") else mem[0]["maxrss_after_kib"]
+            res.append(("peak RSS of one traced 512×512 Phi* plan: flat or lower than before this round",
+                        f"{fmt_mib(peak)} MiB", f"≤ {fmt_mib(MEMORY_BEFORE_KIB)} MiB (afc59c1)",
+                        peak <= MEMORY_BEFORE_KIB))
         res.append(("never an invalid path (ours, every case of this run)",
                     f"{len(self.invalid_ours)} invalid", "0", not self.invalid_ours))
         for name, measured, thr, ok in res:
@@ -447,6 +478,7 @@ SECTIONS = {
     "movingai": "MovingAI maps",
     "memory": "Memory",
     "first_call": "First-call overhead",
+    "cold_start": "Cold start",
     "recording": "Recording path",
 }
 
@@ -485,7 +517,8 @@ def main(argv: list[str] | None = None) -> int:
     gc.collect()
     gc.freeze()
     steps = [("peers", suite.peer_grids), ("paper", suite.paper), ("movingai", suite.movingai),
-             ("memory", suite.memory), ("first_call", suite.first_call), ("recording", suite.recording)]
+             ("memory", suite.memory), ("first_call", suite.first_call), ("cold_start", suite.cold_start),
+             ("recording", suite.recording)]
     for key, fn in steps:
         if key in only:
             fn()
