@@ -28,6 +28,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numba
 import numpy as np
@@ -220,13 +221,6 @@ def path_fractions(approach: str, path: np.ndarray) -> tuple[np.ndarray, ...]:
     return tuple(out)
 
 
-def _distinct(path: np.ndarray) -> np.ndarray:
-    """Indices into ``path`` of the waypoints kept once consecutive repeats are dropped."""
-    keep = np.ones(len(path), dtype=bool)
-    keep[1:] = np.any(path[1:] != path[:-1], axis=1)
-    return np.flatnonzero(keep)
-
-
 def construct(
     path: np.ndarray, fractions: tuple[np.ndarray, ...]
 ) -> tuple[tuple[np.ndarray, ...], tuple[np.ndarray, ...], np.ndarray]:
@@ -252,51 +246,46 @@ def construct(
     if len(fractions) != max(k - 1, 0):
         raise PlanningError(f"fractions: expected {max(k - 1, 0)} arrays (one per segment), got {len(fractions)}")
     fr = [np.asarray(f, dtype=np.float64).reshape(-1) for f in fractions]
-    if fr:
-        allf = np.concatenate(fr)
-        seg = np.repeat(np.arange(len(fr)), [f.size for f in fr])
-        bad = (allf <= 0.0) | (allf >= 1.0) | ~np.isfinite(allf)
-        bad[1:] |= (seg[1:] == seg[:-1]) & (np.diff(allf) <= 0.0)
-        if bad.any():
-            i = int(seg[np.argmax(bad)])
-            raise PlanningError(f"fractions: segment {i} needs strictly increasing values in (0, 1), got {fr[i].tolist()}")
-    keep = _distinct(path)
-    used = [np.zeros(0, dtype=np.float64) for _ in fr]
-    pts = path[keep].astype(np.float64)
-    if len(keep) == 1:
-        p = pts[0]
-        return (readonly(np.stack([p, p])),), tuple(readonly(u) for u in used), np.array([-1], dtype=np.int64)
-    if len(keep) == 2:
-        return (readonly(pts.copy()),), tuple(readonly(u) for u in used), np.array([-1], dtype=np.int64)
-    # Segment j of the distinct path joins pts[j] and pts[j+1]; it is path segment keep[j+1]-1.
-    nseg = len(keep) - 1
-    seg_of = keep[1:] - 1
-    for j in range(nseg):
-        f = fr[seg_of[j]]
-        if f.size == 0 and 0 < j < nseg - 1:
-            raise PlanningError(f"fractions: interior segment {int(seg_of[j])} needs at least one inserted point")
-        used[seg_of[j]] = f
-    # Stations along the path, in order: P0, the inserted points of segment 0, the control
-    # point P1, the points of segment 1, P2, ..., Pn. Ordering key: 2j + f for an inserted
-    # point of segment j, 2j + 1 for the corner waypoint P(j+1).
-    counts = np.array([used[seg_of[j]].size for j in range(nseg)], dtype=np.int64)
-    F = np.concatenate([used[seg_of[j]] for j in range(nseg)]) if counts.sum() else np.zeros(0)
-    rep = np.repeat(np.arange(nseg), counts)
-    q = pts[rep] + F[:, None] * (pts[rep + 1] - pts[rep])
-    ctrl_j = np.arange(nseg - 1)
-    st_pts = np.concatenate([pts[:1], q, pts[1:-1], pts[-1:]])
-    key = np.concatenate([[-1.0], 2.0 * rep + F, 2.0 * ctrl_j + 1.0, [2.0 * nseg]])
-    is_ctrl = np.concatenate([[False], np.zeros(len(q), bool), np.ones(nseg - 1, bool), [False]])
-    wp_index = np.concatenate([[-1], np.full(len(q), -1), keep[1:-1], [-1]])
-    order = np.argsort(key, kind="stable")
-    st_pts, is_ctrl, wp_index = st_pts[order], is_ctrl[order], wp_index[order]
-    e = np.flatnonzero(~is_ctrl)
-    quad = np.diff(e) == 2
-    pieces = []
-    for a, b, qd in zip(e[:-1], e[1:], quad):
-        pieces.append(readonly(st_pts[a : b + 1]))
-    corners = np.where(quad, wp_index[e[:-1] + 1], -1).astype(np.int64)
-    return tuple(pieces), tuple(readonly(u.copy()) for u in used), corners
+    counts = np.array([f.size for f in fr], dtype=np.int64)
+    F = np.concatenate(fr) if fr else np.zeros(0)
+    built = _construct(np.ascontiguousarray(path), F, counts)
+    return built.pieces, built.fractions, built.corners
+
+
+class _Built(NamedTuple):
+    """What :func:`_construct` makes: :func:`construct`'s three results and the arrays a
+    :class:`Trajectory` keeps (``ctrl``, ``deg``, ``power``)."""
+
+    pieces: tuple[np.ndarray, ...]
+    fractions: tuple[np.ndarray, ...]
+    corners: np.ndarray
+    ctrl: np.ndarray
+    deg: np.ndarray
+    power: np.ndarray
+
+
+_NO_FRACTIONS = readonly(np.zeros(0, dtype=np.float64))
+
+
+def _construct(path: np.ndarray, F: np.ndarray, counts: np.ndarray) -> _Built:
+    """:func:`construct` of a C-contiguous int64 path and flat fractions (``counts[s]`` for segment ``s``)."""
+    err, seg, st, starts, deg, corners, used, ctrl, power = _construct_kernel(path, F, counts)
+    if err == 1:
+        o = int(counts[:seg].sum())
+        raise PlanningError(f"fractions: segment {seg} needs strictly increasing values in (0, 1), "
+                            f"got {F[o:o + counts[seg]].tolist()}")
+    if err == 2:
+        raise PlanningError(f"fractions: interior segment {seg} needs at least one inserted point")
+    for arr in (st, deg, corners, ctrl, power):
+        arr.setflags(write=False)
+    F = readonly(F, np.float64)
+    pieces = tuple(st[a:a + d + 1] for a, d in zip(starts.tolist(), deg.tolist()))
+    out = []
+    o = 0
+    for c in counts.tolist():
+        out.append(F[o:o + c] if c and used[o] else _NO_FRACTIONS)
+        o += c
+    return _Built(pieces, tuple(out), corners, ctrl, deg, power)
 
 
 def quadratic_arc_length(p0: np.ndarray, p1: np.ndarray, p2: np.ndarray) -> float:
@@ -365,6 +354,14 @@ class AdaptiveStep(ValueEq):
         object.__setattr__(self, "ok", bool(self.ok))
         object.__setattr__(self, "pieces", tuple(np.asarray(p, dtype=np.float64) for p in self.pieces))
         object.__setattr__(self, "fractions", tuple(np.asarray(f, dtype=np.float64) for f in self.fractions))
+
+    @classmethod
+    def _of(cls, iteration: int, pieces: tuple, fractions: tuple, tightened: np.ndarray, ok: bool) -> "AdaptiveStep":
+        """A step from trusted parts: float64 pieces and fractions, a read-only int64 ``tightened``."""
+        self = object.__new__(cls)
+        self.__dict__.update(iteration=int(iteration), pieces=pieces, fractions=fractions, tightened=tightened,
+                             ok=bool(ok))
+        return self
 
 
 @dataclass(frozen=True, eq=False)
@@ -445,6 +442,19 @@ class Trajectory(ValueEq):
         object.__setattr__(self, "_samples", None)
         object.__setattr__(self, "_lengths", None)
 
+    @classmethod
+    def _built(cls, approach: str, path: np.ndarray, built: "_Built", *, iterations: int = 0,
+               converged: bool | None = None, history: tuple = (), driver: str | None = None) -> "Trajectory":
+        """A trajectory from :func:`_construct`'s output, trusted: no conversions or checks
+        (``approach``/``driver`` canonical, ``path`` a read-only k×2 int64 array)."""
+        self = object.__new__(cls)
+        d = self.__dict__
+        d.update(approach=approach, path=path, pieces=built.pieces, fractions=built.fractions,
+                 iterations=int(iterations), converged=None if converged is None else bool(converged),
+                 history=tuple(history), driver=driver, _ctrl=built.ctrl, _deg=built.deg, _power=built.power,
+                 _samples=None, _lengths=None)
+        return self
+
     # ------------------------------------------------------------------ basics
     @property
     def label(self) -> str:
@@ -524,11 +534,9 @@ class Trajectory(ValueEq):
 
     def arc_lengths(self) -> np.ndarray:
         """float64 closed-form arc length of every piece (read-only, cached)."""
-        cached = self._lengths  # type: ignore[attr-defined]
-        if cached is None:
-            cached = readonly(_arc_lengths(self._power, self._deg))  # type: ignore[attr-defined]
-            object.__setattr__(self, "_lengths", cached)
-        return cached
+        if self._lengths is None:  # type: ignore[attr-defined]
+            self._sampled()
+        return self._lengths  # type: ignore[attr-defined]
 
     @property
     def length(self) -> float:
@@ -539,18 +547,12 @@ class Trajectory(ValueEq):
     def _sampled(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         cached = self._samples  # type: ignore[attr-defined]
         if cached is None:
-            lengths = self.arc_lengths()
-            steps = np.maximum(2, np.ceil(lengths / SAMPLE_SPACING - _CEIL_SLACK)).astype(np.int64)
-            idx = np.repeat(np.arange(self.n_pieces, dtype=np.int64), steps)
-            # t = j/n for j = 1..n within each piece.
-            offs = np.cumsum(steps) - steps
-            j = np.arange(int(steps.sum()), dtype=np.int64) - np.repeat(offs, steps) + 1
-            t = j / np.repeat(steps, steps).astype(np.float64)
-            idx = np.concatenate([[0], idx])
-            t = np.concatenate([[0.0], t])
-            pts = np.ascontiguousarray(self.evaluate(idx, t))
-            cached = (readonly(pts), readonly(idx), readonly(t))
+            lengths, pts, idx, t = _sample_kernel(self._ctrl, self._deg, self._power)  # type: ignore[attr-defined]
+            for a in (lengths, pts, idx, t):
+                a.setflags(write=False)
+            cached = (pts, idx, t)
             object.__setattr__(self, "_samples", cached)
+            object.__setattr__(self, "_lengths", lengths)
         return cached
 
     def sample(self) -> np.ndarray:
@@ -563,52 +565,196 @@ class Trajectory(ValueEq):
         return s[1], s[2]
 
 
+@numba.njit(cache=True, inline="always")
+def _point(ctrl: np.ndarray, deg: np.ndarray, i: int, u: float) -> tuple[float, float]:
+    """``P_i(u)``: Eq. 6 for a linear piece, Eq. 7 in Bernstein form for a quadratic one."""
+    s = 1.0 - u
+    if deg[i] == 1:
+        return s * ctrl[i, 0, 0] + u * ctrl[i, 2, 0], s * ctrl[i, 0, 1] + u * ctrl[i, 2, 1]
+    return (s * s * ctrl[i, 0, 0] + 2.0 * s * u * ctrl[i, 1, 0] + u * u * ctrl[i, 2, 0],
+            s * s * ctrl[i, 0, 1] + 2.0 * s * u * ctrl[i, 1, 1] + u * u * ctrl[i, 2, 1])
+
+
 @numba.njit(cache=True)
 def _evaluate(ctrl: np.ndarray, deg: np.ndarray, idx: np.ndarray, t: np.ndarray) -> np.ndarray:
     out = np.empty((idx.shape[0], 2))
     for k in range(idx.shape[0]):
-        i = idx[k]
-        u = t[k]
-        s = 1.0 - u
-        for d in range(2):
-            if deg[i] == 1:
-                out[k, d] = s * ctrl[i, 0, d] + u * ctrl[i, 2, d]
-            else:
-                out[k, d] = s * s * ctrl[i, 0, d] + 2.0 * s * u * ctrl[i, 1, d] + u * u * ctrl[i, 2, d]
+        out[k, 0], out[k, 1] = _point(ctrl, deg, idx[k], t[k])
     return out
 
 
-def _arc_lengths(power: np.ndarray, deg: np.ndarray) -> np.ndarray:
-    """Vectorised :func:`quadratic_arc_length` over power-basis pieces (same formulas)."""
-    B, C = power[:, 1], power[:, 2]
-    a = 4.0 * np.sum(C * C, axis=1)
-    b = 4.0 * np.sum(B * C, axis=1)
-    c = np.sum(B * B, axis=1)
-    out = np.sqrt(c)
-    straight = (deg == 2) & (a <= _NEARLY_STRAIGHT * c)
-    out[straight] = np.hypot(*(B[straight] + C[straight]).T)
-    quad = (deg == 2) & (a > 1e-300) & ~straight
-    if not np.any(quad):
-        return out
-    a, b, c = a[quad], b[quad], c[quad]
-    cross = B[quad, 0] * C[quad, 1] - B[quad, 1] * C[quad, 0]
+@numba.njit(cache=True)
+def _arc_length(power: np.ndarray, deg: np.ndarray, i: int) -> float:
+    """:func:`quadratic_arc_length` of piece ``i`` from its power coefficients (same formulas and cases)."""
+    bx, by, cx, cy = power[i, 1, 0], power[i, 1, 1], power[i, 2, 0], power[i, 2, 1]
+    a = 4.0 * (cx * cx + cy * cy)
+    b = 4.0 * (bx * cx + by * cy)
+    c = bx * bx + by * by
+    if deg[i] != 2:
+        return np.sqrt(c)
+    if a <= _NEARLY_STRAIGHT * c:
+        return np.hypot(bx + cx, by + cy)
+    if not a > 1e-300:
+        return np.sqrt(c)
+    cross = bx * cy - by * cx
     D = 16.0 * cross * cross
+    if D <= 1e-24 * (a * c + a * a):  # collinear: chords either side of the turning point t0
+        t0 = -b / (2.0 * a)
+        inside = 0.0 < t0 < 1.0
+        tt = t0 if inside else 1.0
+        first = np.hypot(bx * tt + cx * tt * tt, by * tt + cy * tt * tt)
+        if not inside:
+            return first + 0.0
+        return first + np.hypot(bx * (1.0 - tt) + cx * (1.0 - tt * tt), by * (1.0 - tt) + cy * (1.0 - tt * tt))
     sa = np.sqrt(a)
-    res = np.empty(len(a))
-    col = D <= 1e-24 * (a * c + a * a)
-    res_col = _collinear_length(B[quad], C[quad], -b / (2.0 * a))
-    with np.errstate(divide="ignore", invalid="ignore"):
-        sd = np.sqrt(D)
+    sd = np.sqrt(D)
+    res = 0.0
+    for t in (1.0, 0.0):
+        q = max(a * t * t + b * t + c, 0.0)
+        u = 2.0 * a * t + b
+        F = u * np.sqrt(q) / (4.0 * a) + D / (8.0 * a * sa) * np.arcsinh(u / sd)
+        res = F if t == 1.0 else res - F
+    return res
 
-        def F(t: float) -> np.ndarray:
-            q = np.maximum(a * t * t + b * t + c, 0.0)
-            u = 2.0 * a * t + b
-            return u * np.sqrt(q) / (4.0 * a) + D / (8.0 * a * sa) * np.arcsinh(u / sd)
 
-        res_gen = F(1.0) - F(0.0)
-    res = np.where(col, res_col, res_gen)
-    out[quad] = res
+@numba.njit(cache=True)
+def _arc_lengths(power: np.ndarray, deg: np.ndarray) -> np.ndarray:
+    """:func:`_arc_length` of every piece."""
+    out = np.empty(power.shape[0])
+    for i in range(power.shape[0]):
+        out[i] = _arc_length(power, deg, i)
     return out
+
+
+@numba.njit(cache=True)
+def _sample_kernel(ctrl: np.ndarray, deg: np.ndarray, power: np.ndarray):
+    """Arc lengths of the pieces and the samples of the module docstring: (lengths, points, piece, t)."""
+    n = ctrl.shape[0]
+    lengths = np.empty(n)
+    steps = np.empty(n, dtype=np.int64)
+    m = 1
+    for i in range(n):
+        lengths[i] = _arc_length(power, deg, i)
+        steps[i] = max(2, int(np.ceil(lengths[i] / SAMPLE_SPACING - _CEIL_SLACK)))
+        m += steps[i]
+    pts = np.empty((m, 2))
+    idx = np.empty(m, dtype=np.int64)
+    t = np.empty(m)
+    idx[0] = 0
+    t[0] = 0.0
+    pts[0, 0], pts[0, 1] = _point(ctrl, deg, 0, 0.0)
+    k = 1
+    for i in range(n):
+        for j in range(1, steps[i] + 1):
+            idx[k] = i
+            t[k] = j / steps[i]
+            pts[k, 0], pts[k, 1] = _point(ctrl, deg, i, t[k])
+            k += 1
+    return lengths, pts, idx, t
+
+
+@numba.njit(cache=True)
+def _construct_kernel(path: np.ndarray, F: np.ndarray, counts: np.ndarray):
+    """:func:`construct` on flat fractions ``F`` (``counts[s]`` of them for path segment ``s``).
+
+    Returns ``(error, segment, stations, piece_start, deg, corners, used, ctrl, power)``:
+    ``error`` 1 for bad fractions on ``segment``, 2 for an interior segment without any,
+    else 0; piece ``i`` is ``stations[piece_start[i] : piece_start[i] + deg[i] + 1]``;
+    ``used[f]`` whether fraction ``f`` of ``F`` is used; ``ctrl``/``power`` as :class:`Trajectory`
+    keeps them.
+    """
+    k = path.shape[0]
+    nf = F.shape[0]
+    used = np.zeros(nf, dtype=np.bool_)
+    off = np.empty(k, dtype=np.int64)
+    o = 0
+    for s in range(k - 1):
+        off[s] = o
+        o += counts[s]
+    off[k - 1] = o
+    for s in range(k - 1):
+        for f in range(off[s], off[s] + counts[s]):
+            v = F[f]
+            if not (0.0 < v < 1.0) or (f > off[s] and not F[f - 1] < v):
+                return (1, s, np.empty((0, 2)), np.empty(0, np.int64), np.empty(0, np.int64),
+                        np.empty(0, np.int64), used, np.empty((0, 3, 2)), np.empty((0, 3, 2)))
+    keep = np.empty(k, dtype=np.int64)
+    nk = 0
+    for i in range(k):
+        if i == 0 or path[i, 0] != path[i - 1, 0] or path[i, 1] != path[i - 1, 1]:
+            keep[nk] = i
+            nk += 1
+    nseg = nk - 1
+    if nk <= 2:
+        st = np.empty((2, 2))
+        for d in range(2):
+            st[0, d] = path[keep[0], d]
+            st[1, d] = path[keep[nk - 1], d]
+        nst = 2
+        starts = np.zeros(1, dtype=np.int64)
+        degs = np.ones(1, dtype=np.int64)
+        corners = np.full(1, -1, dtype=np.int64)
+    else:
+        nq = 0
+        for j in range(nseg):
+            s = keep[j + 1] - 1
+            if counts[s] == 0 and 0 < j < nseg - 1:
+                return (2, s, np.empty((0, 2)), np.empty(0, np.int64), np.empty(0, np.int64),
+                        np.empty(0, np.int64), used, np.empty((0, 3, 2)), np.empty((0, 3, 2)))
+            nq += counts[s]
+        # Stations in order: P0, the points of segment 0, the control point P1, ..., Pn.
+        st = np.empty((nq + nseg + 1, 2))
+        is_ctrl = np.zeros(nq + nseg + 1, dtype=np.bool_)
+        wp = np.full(nq + nseg + 1, -1, dtype=np.int64)
+        st[0, 0], st[0, 1] = path[keep[0], 0], path[keep[0], 1]
+        nst = 1
+        for j in range(nseg):
+            s = keep[j + 1] - 1
+            ax, ay = float(path[keep[j], 0]), float(path[keep[j], 1])
+            bx, by = float(path[keep[j + 1], 0]), float(path[keep[j + 1], 1])
+            for f in range(off[s], off[s] + counts[s]):
+                used[f] = True
+                st[nst, 0] = ax + F[f] * (bx - ax)
+                st[nst, 1] = ay + F[f] * (by - ay)
+                nst += 1
+            st[nst, 0], st[nst, 1] = bx, by
+            if j < nseg - 1:
+                is_ctrl[nst] = True
+                wp[nst] = keep[j + 1]
+            nst += 1
+        npc = 0
+        for e in range(nst):
+            if not is_ctrl[e]:
+                npc += 1
+        npc -= 1
+        starts = np.empty(npc, dtype=np.int64)
+        degs = np.empty(npc, dtype=np.int64)
+        corners = np.empty(npc, dtype=np.int64)
+        i = 0
+        e = 0
+        while e < nst - 1:
+            d = 2 if is_ctrl[e + 1] else 1
+            starts[i] = e
+            degs[i] = d
+            corners[i] = wp[e + 1] if d == 2 else -1
+            i += 1
+            e += d
+    n = starts.shape[0]
+    ctrl = np.empty((n, 3, 2))
+    power = np.zeros((n, 3, 2))
+    for i in range(n):
+        a = starts[i]
+        for d in range(2):
+            p0 = st[a, d]
+            if degs[i] == 1:
+                p1 = st[a + 1, d]
+                ctrl[i, 0, d], ctrl[i, 1, d], ctrl[i, 2, d] = p0, 0.5 * (p0 + p1), p1
+                power[i, 0, d], power[i, 1, d] = p0, p1 - p0
+            else:
+                p1, p2 = st[a + 1, d], st[a + 2, d]
+                ctrl[i, 0, d], ctrl[i, 1, d], ctrl[i, 2, d] = p0, p1, p2
+                power[i, 0, d], power[i, 1, d], power[i, 2, d] = p0, 2.0 * (p1 - p0), p0 - 2.0 * p1 + p2
+    return 0, -1, st, starts, degs, corners, used, ctrl, power
 
 
 def _collinear_length(B: np.ndarray, C: np.ndarray, t0: np.ndarray) -> np.ndarray:

@@ -156,6 +156,136 @@ def _max_deviation_kernel(ctrl: np.ndarray, poly: np.ndarray, tol: float) -> flo
     return best
 
 
+@numba.njit(cache=True)
+def _block_sum(a: np.ndarray, lo: int, n: int) -> float:
+    """numpy's float64 sum of ``a[lo:lo+n]`` for ``n <= 128``: a plain loop below 8, else 8 accumulators."""
+    if n < 8:
+        res = 0.0
+        for i in range(lo, lo + n):
+            res += a[i]
+        return res
+    r = np.empty(8)
+    for j in range(8):
+        r[j] = a[lo + j]
+    i = 8
+    while i < n - (n % 8):
+        for j in range(8):
+            r[j] += a[lo + i + j]
+        i += 8
+    res = ((r[0] + r[1]) + (r[2] + r[3])) + ((r[4] + r[5]) + (r[6] + r[7]))
+    while i < n:
+        res += a[lo + i]
+        i += 1
+    return res
+
+
+@numba.njit(cache=True)
+def _pairwise_sum(a: np.ndarray) -> float:
+    """``a.sum()`` as numpy adds float64 arrays (pairwise: halves cut at a multiple of 8 down to
+    blocks of at most 128), to the bit. Iterative: numba's cache cannot hold a recursive function."""
+    n = a.shape[0]
+    if n <= 128:
+        return _block_sum(a, 0, n)
+    lo_s = np.empty(64, dtype=np.int64)
+    n_s = np.empty(64, dtype=np.int64)
+    state = np.zeros(64, dtype=np.int64)
+    vals = np.empty(64)
+    top, nv = 0, 0
+    lo_s[0], n_s[0] = 0, n
+    while top >= 0:
+        lo, m = lo_s[top], n_s[top]
+        if m <= 128:
+            vals[nv] = _block_sum(a, lo, m)
+            nv += 1
+            top -= 1
+            continue
+        m2 = m // 2
+        m2 -= m2 % 8
+        if state[top] == 0:  # the left half first
+            state[top] = 1
+            lo_s[top + 1], n_s[top + 1], state[top + 1] = lo, m2, 0
+            top += 1
+        elif state[top] == 1:  # then the right half
+            state[top] = 2
+            lo_s[top + 1], n_s[top + 1], state[top + 1] = lo + m2, m - m2, 0
+            top += 1
+        else:
+            vals[nv - 2] = vals[nv - 2] + vals[nv - 1]
+            nv -= 1
+            top -= 1
+    return vals[0]
+
+
+@numba.njit(cache=True)
+def _curvature(power: np.ndarray, i: int, t: float) -> float:
+    """:meth:`Trajectory.curvature` of piece ``i`` at ``t`` (inf at a cusp, 0 for a point piece)."""
+    bx, by, cx, cy = power[i, 1, 0], power[i, 1, 1], power[i, 2, 0], power[i, 2, 1]
+    d1x, d1y = bx + 2.0 * t * cx, by + 2.0 * t * cy
+    d2x, d2y = 2.0 * cx + 0.0 * t, 2.0 * cy + 0.0 * t
+    speed = np.hypot(d1x, d1y)
+    if speed == 0.0:
+        return np.inf if (d2x != 0.0 or d2y != 0.0) else 0.0
+    return abs(d1x * d2y - d1y * d2x) / speed ** 3.0
+
+
+@numba.njit(cache=True)
+def _metrics_kernel(ctrl: np.ndarray, deg: np.ndarray, power: np.ndarray, poly: np.ndarray, tol: float,
+                    dev_tol: float):
+    """Everything :func:`shape_metrics` reports but the length, in one call:
+    ``(max_curvature, heading, gap, tangent_jump, speed_ratio, curvature_jump, g1, c1, g2, c2, deviation)``."""
+    n = power.shape[0]
+    kmax = -np.inf
+    turn = np.empty(n)
+    for i in range(n):
+        bx, by, cx, cy = power[i, 1, 0], power[i, 1, 1], power[i, 2, 0], power[i, 2, 1]
+        # Curvature 2|B×C| / |B + 2Ct|³ peaks where the speed is least.
+        cc = cx * cx + cy * cy
+        tstar = min(max(-(bx * cx + by * cy) / (2.0 * cc), 0.0), 1.0) if cc > 0 else 0.0
+        k = 0.0 if deg[i] == 1 else _curvature(power, i, tstar)
+        kmax = max(kmax, k)
+        # The hodograph B + 2Ct is a straight segment: the tangent turns monotonically from
+        # B to B + 2C, by π exactly when that segment passes through the origin (a cusp).
+        ex, ey = bx + 2.0 * cx, by + 2.0 * cy
+        dot = bx * ex + by * ey
+        if bx * cy - by * cx == 0.0 and dot < 0.0:
+            turn[i] = np.pi
+        else:
+            turn[i] = np.arctan2(abs(bx * ey - by * ex), dot)
+    m = max(n - 1, 0)
+    gap, tjump, ratio, kjump = np.empty(m), np.empty(m), np.empty(m), np.empty(m)
+    tj0 = np.empty(m)  # tjump with nan as 0, for the heading sum
+    g1 = c1 = g2 = c2 = True
+    for i in range(m):
+        j = i + 1
+        gap[i] = np.hypot(ctrl[i, 2, 0] - ctrl[j, 0, 0], ctrl[i, 2, 1] - ctrl[j, 0, 1])
+        v1x, v1y = power[i, 1, 0] + 2.0 * 1.0 * power[i, 2, 0], power[i, 1, 1] + 2.0 * 1.0 * power[i, 2, 1]
+        v0x, v0y = power[j, 1, 0] + 2.0 * 0.0 * power[j, 2, 0], power[j, 1, 1] + 2.0 * 0.0 * power[j, 2, 1]
+        sp1, sp0 = np.hypot(v1x, v1y), np.hypot(v0x, v0y)
+        if sp1 == 0.0 or sp0 == 0.0:
+            tjump[i] = np.nan
+            tj0[i] = 0.0
+        else:
+            tjump[i] = tj0[i] = np.arctan2(abs(v1x * v0y - v1y * v0x), v1x * v0x + v1y * v0y)
+        ratio[i] = sp1 / sp0 if sp0 > 0.0 else np.nan
+        kjump[i] = abs(_curvature(power, j, 0.0) - _curvature(power, i, 1.0))
+        acc = np.hypot((2.0 * power[j, 2, 0] + 0.0) - (2.0 * power[i, 2, 0] + 0.0),
+                       (2.0 * power[j, 2, 1] + 0.0) - (2.0 * power[i, 2, 1] + 0.0))
+        if not (gap[i] <= tol and tjump[i] <= tol):
+            g1 = False
+        if not abs(ratio[i] - 1.0) <= tol:
+            c1 = False
+        if not kjump[i] <= tol:
+            g2 = False
+        if not acc <= tol:
+            c2 = False
+    c1 = g1 and c1
+    g2 = g1 and g2
+    c2 = c1 and c2
+    heading = _pairwise_sum(turn) + _pairwise_sum(tj0)
+    dev = _max_deviation_kernel(ctrl, poly, dev_tol)
+    return kmax, heading, gap, tjump, ratio, kjump, g1, c1, g2, c2, dev
+
+
 def _max_deviation(traj: Trajectory) -> float:
     """Largest distance from the curve to the path polyline, to :data:`DEVIATION_TOLERANCE`."""
     ctrl = traj._ctrl  # type: ignore[attr-defined]
@@ -163,57 +293,18 @@ def _max_deviation(traj: Trajectory) -> float:
 
 
 def shape_metrics(traj: Trajectory) -> ShapeMetrics:
-    """Length, curvature, heading change, deviation from the path and joint continuity of ``traj``."""
-    n = traj.n_pieces
-    coef = traj.coefficients
-    B, C = coef[:, 1], coef[:, 2]
-    # Curvature 2|B×C| / |B + 2Ct|³ peaks where the speed is least.
-    cc = np.sum(C * C, axis=1)
-    with np.errstate(invalid="ignore", divide="ignore"):
-        tstar = np.where(cc > 0, np.clip(-np.sum(B * C, axis=1) / (2.0 * cc), 0.0, 1.0), 0.0)
-    kmax = traj.curvature(np.arange(n), tstar)
-    kmax = np.where(traj.degrees == 1, 0.0, kmax)
-    # The hodograph B + 2Ct is a straight segment: the tangent turns monotonically from
-    # B to B + 2C, by π exactly when that segment passes through the origin (a cusp).
-    d0, d1 = B, B + 2.0 * C
-    turn = _angle(d0, d1)
-    bxc = B[:, 0] * C[:, 1] - B[:, 1] * C[:, 0]
-    cusp = (bxc == 0.0) & (np.sum(d0 * d1, axis=1) < 0.0)
-    turn = np.where(cusp, math.pi, turn)
-    if n > 1:
-        i = np.arange(n - 1)
-        e = traj.evaluate(i, 1.0)
-        s = traj.evaluate(i + 1, 0.0)
-        gap = np.hypot(*(e - s).T)
-        v1 = traj.derivative(i, 1.0)
-        v0 = traj.derivative(i + 1, 0.0)
-        sp1, sp0 = np.hypot(*v1.T), np.hypot(*v0.T)
-        zero = (sp1 == 0.0) | (sp0 == 0.0)
-        tjump = np.where(zero, np.nan, _angle(v1, v0))
-        with np.errstate(invalid="ignore", divide="ignore"):
-            ratio = np.where(sp0 > 0.0, sp1 / np.where(sp0 > 0, sp0, 1.0), np.nan)
-        kjump = np.abs(traj.curvature(i + 1, 0.0) - traj.curvature(i, 1.0))
-        acc_jump = np.hypot(*(traj.derivative(i + 1, 0.0, 2) - traj.derivative(i, 1.0, 2)).T)
-    else:
-        gap = tjump = ratio = kjump = acc_jump = np.zeros(0)
-    tol = CONTINUITY_TOLERANCE
-    g1 = bool(np.all(gap <= tol) and np.all(np.nan_to_num(tjump, nan=np.inf) <= tol))
-    c1 = bool(g1 and np.all(np.abs(np.nan_to_num(ratio, nan=np.inf) - 1.0) <= tol))
-    g2 = bool(g1 and np.all(np.nan_to_num(kjump, nan=np.inf) <= tol))
-    c2 = bool(c1 and np.all(acc_jump <= tol))
-    heading = float(turn.sum() + np.nansum(tjump))
-    dev = _max_deviation(traj)
-    return ShapeMetrics(
-        length=traj.length,
-        max_curvature=float(kmax.max()),
-        total_heading_change=heading,
-        max_deviation=dev,
-        joint_gap=readonly(gap, np.float64),
-        joint_tangent_jump=readonly(tjump, np.float64),
-        joint_speed_ratio=readonly(ratio, np.float64),
-        joint_curvature_jump=readonly(kjump, np.float64),
-        g1=g1,
-        c1=c1,
-        g2=g2,
-        c2=c2,
-    )
+    """Length, curvature, heading change, deviation from the path and joint continuity of ``traj``.
+
+    Computed by compiled kernels (one call); see docs/design.md for how their values relate
+    to a numpy evaluation of the same formulas.
+    """
+    kmax, heading, gap, tjump, ratio, kjump, g1, c1, g2, c2, dev = _metrics_kernel(
+        traj._ctrl, traj._deg, traj._power, traj.path.astype(np.float64),  # type: ignore[attr-defined]
+        CONTINUITY_TOLERANCE, DEVIATION_TOLERANCE)
+    for arr in (gap, tjump, ratio, kjump):
+        arr.setflags(write=False)
+    m = object.__new__(ShapeMetrics)
+    m.__dict__.update(length=traj.length, max_curvature=float(kmax), total_heading_change=float(heading),
+                      max_deviation=float(dev), joint_gap=gap, joint_tangent_jump=tjump, joint_speed_ratio=ratio,
+                      joint_curvature_jump=kjump, g1=bool(g1), c1=bool(c1), g2=bool(g2), c2=bool(c2))
+    return m

@@ -18,7 +18,8 @@ from .metrics import ShapeMetrics, shape_metrics
 from .search import plan
 from .search_result import SearchResult
 from .smoothing import smooth
-from .validate import ExactValidator, Verdict, validate_rounding
+from .pathwork import PathWork
+from .validate import ExactValidator, Verdict
 
 __all__ = ["ApproachRecord", "Run", "make_run", "unplannable_run", "package_versions", "run_id_for", "VERDICT_KEYS"]
 
@@ -128,23 +129,19 @@ def make_run(
     records = []
     if res.found:
         t = clock()
-        exact = ExactValidator(env)
+        work = PathWork(env, res.path, ExactValidator(env))  # shared by every approach: see planners.pathwork
         timing["exact_s"] += clock() - t
         for name, driver in pairs:
             t = clock()
-            traj = smooth(res.path, name, env=env, exact=exact, driver=driver)
+            traj = smooth(res.path, name, env=env, driver=driver, work=work)
             timing["smooth_s"] += clock() - t
             verdicts = {}
             for validator, safety in VERDICT_KEYS:
                 t = clock()
-                if validator == "rounding":
-                    verdicts[(validator, safety)] = validate_rounding(env, traj, safety=safety)
-                    timing["rounding_s"] += clock() - t
-                else:
-                    verdicts[(validator, safety)] = exact.validate(traj, safety=safety)
-                    timing["exact_s"] += clock() - t
+                verdicts[(validator, safety)] = work.verdict(traj, validator, safety)
+                timing["rounding_s" if validator == "rounding" else "exact_s"] += clock() - t
             t = clock()
-            metrics = shape_metrics(traj)
+            metrics = work.metrics(traj)
             timing["metrics_s"] += clock() - t
             records.append(ApproachRecord(traj, metrics, verdicts))
     timing["total_s"] = clock() - t0

@@ -35,11 +35,11 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from .bezier import (PLAIN_APPROACHES, AdaptiveStep, Trajectory, as_path, check_smoothing, construct,
-                     equal_fractions, path_fractions)
+from .arrays import readonly
+from .bezier import PLAIN_APPROACHES, AdaptiveStep, Trajectory, as_path, check_smoothing, equal_fractions
 from .errors import PlanningError
-
-from .validate import ExactValidator, Verdict, validate_rounding
+from .pathwork import PathWork
+from .validate import ExactValidator, Verdict
 
 if TYPE_CHECKING:  # pragma: no cover
     from .grid import Environment
@@ -63,6 +63,7 @@ def smooth(
     max_iterations: int = DEFAULT_MAX_ITERATIONS,
     driver: str | None = None,
     safety: bool = True,
+    work: PathWork | None = None,
 ) -> Trajectory:
     """Smooth a grid path into a piecewise Bézier trajectory (paper §3.2, §4.3, §4.6).
 
@@ -80,6 +81,9 @@ def smooth(
         The trajectory records it (``driver``, and ``label``: ``adaptive_corner_exact`` for
         ``("adaptive_corner", "exact")``).
     safety : adaptive approaches: drive with the safety feature (default, as the paper).
+    work : a :class:`~planners.pathwork.PathWork` of this path (and ``env``) shared by several
+        calls, so that curves, samples and verdicts several approaches have in common are
+        computed once; the result is the same with or without it.
 
     Returns
     -------
@@ -98,60 +102,60 @@ def smooth(
     [[[0.0, 0.0], [4.0, 0.0], [4.0, 4.0]]]
     """
     approach, driver = check_smoothing(approach, driver)
-    p = as_path(path)
+    if work is not None:
+        p = as_path(path)
+        if not np.array_equal(p, work.path):
+            raise PlanningError("work: the PathWork was built for another path")
+        if env is None:
+            env = work.env
+        elif work.env is not env:
+            raise PlanningError("work: the PathWork was built for another environment")
     if approach in PLAIN_APPROACHES:
-        pieces, fractions, _ = construct(p, path_fractions(approach, p))
-        return Trajectory(approach, p, pieces, fractions)
+        w = work if work is not None else PathWork(env, path)
+        return w.trajectory(approach, w.build(*_plain_fractions(approach, w.segments, len(w.path))))
     if env is None:
         raise PlanningError(f"env: approach {approach!r} validates as it goes and needs the environment (env=...)")
     if isinstance(max_iterations, bool) or not isinstance(max_iterations, (int, np.integer)) or max_iterations < 0:
         raise PlanningError(f"max_iterations: expected a non-negative int, got {max_iterations!r}")
     if exact is not None and exact.env is not env:
         raise PlanningError("exact: the ExactValidator was built for another environment")
-    validate = _driver(env, driver, exact, bool(safety))
+    if work is None:
+        work = PathWork(env, path, exact)
+    elif exact is not None and work.exact is not exact:
+        raise PlanningError("exact: the PathWork holds another ExactValidator")
     if approach == "adaptive":
-        return _adaptive(p, validate, int(max_iterations), driver)
-    return _adaptive_corner(p, validate, int(max_iterations), driver)
+        return _adaptive(work, driver, bool(safety), int(max_iterations))
+    return _adaptive_corner(work, driver, bool(safety), int(max_iterations))
 
 
-def _driver(env: "Environment", driver: str, exact: ExactValidator | None, safety: bool):
-    if driver == "rounding":
-        return lambda traj: validate_rounding(env, traj, safety=safety)
-    ev = exact if exact is not None else ExactValidator(env)
-    return lambda traj: ev.validate(traj, safety=safety)
+def _plain_fractions(approach: str, segments: np.ndarray, k: int) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`planners.bezier.path_fractions` as flat fractions and per-segment counts."""
+    f = equal_fractions(1 if approach in ("bezier1", "bezier3") else 2)
+    counts = np.zeros(max(k - 1, 0), dtype=np.int64)
+    counts[segments] = f.size
+    if approach in ("bezier1", "bezier2") and len(segments):
+        counts[segments[[0, -1]]] = 0
+    return np.tile(f, int(np.count_nonzero(counts))), counts
 
 
-def _corners(path: np.ndarray) -> np.ndarray:
-    """Indices into ``path`` of the interior waypoints of its repeat-free version."""
-    keep = np.ones(len(path), dtype=bool)
-    keep[1:] = np.any(path[1:] != path[:-1], axis=1)
-    idx = np.flatnonzero(keep)
-    return idx[1:-1].astype(np.int64)
+_NONE = readonly(np.zeros(0, dtype=np.int64))
 
 
-def _nonzero_segments(path: np.ndarray) -> np.ndarray:
-    return np.flatnonzero(np.any(path[1:] != path[:-1], axis=1))
-
-
-def _adaptive(path: np.ndarray, validate, max_iterations: int, driver: str) -> Trajectory:
-    corners = _corners(path)
-    segs = _nonzero_segments(path)
+def _adaptive(work: PathWork, driver: str, safety: bool, max_iterations: int) -> Trajectory:
+    corners = readonly(work.corners)
     history: list[AdaptiveStep] = []
+    counts = np.zeros(max(len(work.path) - 1, 0), dtype=np.int64)
     it = 0
     while True:
         k = 2 + it
-        fr = [np.zeros(0) for _ in range(max(len(path) - 1, 0))]
-        for s in segs:
-            fr[s] = equal_fractions(k)
-        pieces, fractions, _ = construct(path, tuple(fr))
-        traj = Trajectory("adaptive", path, pieces, fractions, driver=driver)
-        ok = validate(traj).ok
-        history.append(AdaptiveStep(it, pieces, fractions, corners if it else np.zeros(0, np.int64), ok))
+        counts[work.segments] = k
+        built = work.build(np.tile(equal_fractions(k), len(work.segments)), counts)
+        ok = work.verdict(work.trajectory("adaptive", built, driver=driver), driver, safety).ok
+        history.append(AdaptiveStep._of(it, built.pieces, built.fractions, corners if it else _NONE, ok))
         if ok or it >= max_iterations or len(corners) == 0:
             break
         it += 1
-    return Trajectory("adaptive", path, pieces, fractions, iterations=it, converged=ok, history=tuple(history),
-                      driver=driver)
+    return work.trajectory("adaptive", built, iterations=it, converged=ok, history=tuple(history), driver=driver)
 
 
 def _failing_corners(verdict: Verdict, traj: Trajectory, corner_of_piece: np.ndarray) -> np.ndarray:
@@ -164,37 +168,38 @@ def _failing_corners(verdict: Verdict, traj: Trajectory, corner_of_piece: np.nda
     return np.unique(c[c >= 0])
 
 
-def _corner_fractions(path: np.ndarray, corners: np.ndarray, level: dict[int, int]) -> tuple[np.ndarray, ...]:
-    segs = _nonzero_segments(path)
-    fr = [np.zeros(0) for _ in range(max(len(path) - 1, 0))]
-    if len(corners) == 0:
-        return tuple(fr)
-    # Corner c_j sits between distinct segments j and j+1.
-    for j, s in enumerate(segs):
-        lo = level[int(corners[j - 1])] if j > 0 else level[int(corners[0])]
-        hi = level[int(corners[j])] if j < len(corners) else level[int(corners[-1])]
-        fr[s] = np.array([corner_fraction(lo), 1.0 - corner_fraction(hi)])
-    return tuple(fr)
+def _corner_fractions(work: PathWork, level: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Flat fractions and counts of ``adaptive_corner`` with corner ``j`` at ``level[j]``: every
+    non-zero segment gets ``[g(lo), 1 - g(hi)]``, its start and end corners' levels (the path's
+    ends borrow their one neighbour's)."""
+    counts = np.zeros(max(len(work.path) - 1, 0), dtype=np.int64)
+    if len(work.corners) == 0:
+        return np.zeros(0), counts
+    counts[work.segments] = 2
+    lv = np.concatenate([level[:1], level, level[-1:]])  # segment j lies between corners j-1 and j
+    F = np.empty((len(work.segments), 2))
+    F[:, 0] = 1.0 / (lv[:-1] + 4)
+    F[:, 1] = 1.0 - 1.0 / (lv[1:] + 4)
+    return F.ravel(), counts
 
 
-def _adaptive_corner(path: np.ndarray, validate, max_iterations: int, driver: str) -> Trajectory:
-    corners = _corners(path)
-    level = {int(c): 0 for c in corners}
+def _adaptive_corner(work: PathWork, driver: str, safety: bool, max_iterations: int) -> Trajectory:
+    corners = work.corners
+    level = np.zeros(len(corners), dtype=np.int64)
     history: list[AdaptiveStep] = []
-    tightened = np.zeros(0, dtype=np.int64)
+    tightened = _NONE
     it = 0
     while True:
-        pieces, fractions, corner_of_piece = construct(path, _corner_fractions(path, corners, level))
-        traj = Trajectory("adaptive_corner", path, pieces, fractions, driver=driver)
-        verdict = validate(traj)
-        history.append(AdaptiveStep(it, pieces, fractions, tightened, verdict.ok))
+        built = work.build(*_corner_fractions(work, level))
+        traj = work.trajectory("adaptive_corner", built, driver=driver)
+        verdict = work.verdict(traj, driver, safety)
+        history.append(AdaptiveStep._of(it, built.pieces, built.fractions, tightened, verdict.ok))
         if verdict.ok or it >= max_iterations:
             break
-        tightened = _failing_corners(verdict, traj, corner_of_piece)
+        tightened = readonly(_failing_corners(verdict, traj, built.corners).astype(np.int64))
         if len(tightened) == 0:
             break
-        for c in tightened:
-            level[int(c)] += 1
+        level[np.searchsorted(corners, tightened)] += 1
         it += 1
-    return Trajectory("adaptive_corner", path, pieces, fractions, iterations=it, converged=verdict.ok,
-                      history=tuple(history), driver=driver)
+    return work.trajectory("adaptive_corner", built, iterations=it, converged=verdict.ok, history=tuple(history),
+                           driver=driver)

@@ -40,7 +40,7 @@ import numpy as np
 import shapely
 
 from .arrays import ValueEq, readonly
-from .bezier import Trajectory
+from .bezier import Trajectory, _point
 from .grid import BLOCKED, BUFFER, CLASS_NAMES, Environment
 
 __all__ = [
@@ -112,6 +112,15 @@ class Verdict(ValueEq):
             self, "contact_intervals", readonly(np.asarray(self.contact_intervals, dtype=np.float64).reshape(-1, 3))
         )
 
+    @classmethod
+    def _of(cls, validator: str, safety: bool, ok: bool, points: np.ndarray, point_classes: np.ndarray,
+            clearance: float, contacts: np.ndarray, contact_intervals: np.ndarray) -> "Verdict":
+        """A verdict from kernel output, trusted: read-only arrays of the right dtypes and shapes."""
+        self = object.__new__(cls)
+        self.__dict__.update(validator=validator, safety=safety, ok=ok, points=points, point_classes=point_classes,
+                             clearance=clearance, contacts=contacts, contact_intervals=contact_intervals)
+        return self
+
     @property
     def failing(self) -> np.ndarray:
         """int64 indices of the sample points whose class is not ``ok``."""
@@ -119,17 +128,31 @@ class Verdict(ValueEq):
 
 
 # ------------------------------------------------------------------------ rounding
-def _point_class_table(safety: bool) -> np.ndarray:
-    """Point class of each grid class (indexed by grid class, :data:`planners.grid.CLASS_NAMES`)."""
-    t = np.full(len(CLASS_NAMES), OK, dtype=np.uint8)
-    t[BLOCKED] = BLOCKED_HIT
-    if safety:
-        t[BUFFER] = BUFFER_HIT
-    t.setflags(write=False)
-    return t
+@numba.njit(cache=True)
+def _rounding_classes(pts: np.ndarray, classes: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Class of each sample's rounded cell (half to even), with and without the safety feature."""
+    h, w = classes.shape
+    with_safety = np.zeros(pts.shape[0], dtype=np.uint8)
+    without = np.zeros(pts.shape[0], dtype=np.uint8)
+    for i in range(pts.shape[0]):
+        x, y = int(np.rint(pts[i, 0])), int(np.rint(pts[i, 1]))
+        if x < 0 or x >= w or y < 0 or y >= h:
+            with_safety[i] = without[i] = OUTSIDE
+        elif classes[y, x] == BLOCKED:
+            with_safety[i] = without[i] = BLOCKED_HIT
+        elif classes[y, x] == BUFFER:
+            with_safety[i] = BUFFER_HIT
+    return with_safety, without
 
 
-_LUT = {safety: _point_class_table(safety) for safety in (True, False)}
+def rounding_verdicts(env: Environment, traj: Trajectory) -> tuple[Verdict, Verdict]:
+    """:func:`validate_rounding` with and without the safety feature, in one pass: (with, without)."""
+    pts = traj.sample()
+    out = []
+    for safety, cls in zip((True, False), _rounding_classes(pts, env.classes)):
+        cls.setflags(write=False)
+        out.append(Verdict._of("rounding", safety, not cls.any(), pts, cls, float("nan"), _EMPTY2, _EMPTY3))
+    return out[0], out[1]
 
 
 def validate_rounding(env: Environment, traj: Trajectory, *, safety: bool = True) -> Verdict:
@@ -140,13 +163,7 @@ def validate_rounding(env: Environment, traj: Trajectory, *, safety: bool = True
     buffer cell when ``safety`` (``ok`` without it), else ``ok``. The trajectory passes
     iff every sample is ``ok``. ``clearance`` is nan; there are no contacts.
     """
-    pts = traj.sample()
-    r = np.rint(pts).astype(np.int64)
-    x, y = r[:, 0], r[:, 1]
-    inside = (x >= 0) & (x < env.width) & (y >= 0) & (y < env.height)
-    cls = _LUT[bool(safety)][env.classes[np.clip(y, 0, env.height - 1), np.clip(x, 0, env.width - 1)]]
-    cls[~inside] = OUTSIDE
-    return Verdict("rounding", bool(safety), not bool(cls.any()), pts, cls, float("nan"), _EMPTY2, _EMPTY3)
+    return rounding_verdicts(env, traj)[0 if safety else 1]
 
 
 # --------------------------------------------------------------------------- exact
@@ -261,11 +278,15 @@ def _column_rows(ax, ay, bx, by, cx, cy, s0, s1, col, pad, h):
 
 
 @numba.njit(cache=True)
-def _contact_kernel(power: np.ndarray, forb: np.ndarray, eps: float) -> np.ndarray:
-    """Raw (piece, t_start, t_end) contact intervals of all pieces with the forbidden region."""
+def _contact_kernel(power: np.ndarray, forb: np.ndarray, sub: np.ndarray, eps: float):
+    """Raw (piece, t_start, t_end) contact intervals of all pieces with the forbidden region
+    ``forb`` and, in the same pass, with ``sub`` ⊆ ``forb`` (each in the order a pass over
+    that raster alone would find them): ``(raw, raw_sub)``."""
     h, w = forb.shape
     buf = np.empty((16, 3))
+    bsub = np.empty((16, 3))
     n = 0
+    m = 0
     # outside the map: four closed half-planes, x ≤ lo, x ≥ hi, y ≤ lo, y ≥ hi
     out_lo = (-np.inf, w - 0.5 - eps, -np.inf, h - 0.5 - eps)
     out_hi = (-0.5 + eps, np.inf, -0.5 + eps, np.inf)
@@ -288,6 +309,8 @@ def _contact_kernel(power: np.ndarray, forb: np.ndarray, eps: float) -> np.ndarr
                 if ok:
                     buf = _push(buf, n, p, ta, tb)
                     n += 1
+                    bsub = _push(bsub, m, p, ta, tb)
+                    m += 1
             c_lo, c_hi = _columns(_f(ax, bx, cx, s0), _f(ax, bx, cx, s1), eps, w)
             for col in range(c_lo, c_hi + 1):
                 ok, ta, tb, r_lo, r_hi = _column_rows(ax, ay, bx, by, cx, cy, s0, s1, col, eps, h)
@@ -297,7 +320,10 @@ def _contact_kernel(power: np.ndarray, forb: np.ndarray, eps: float) -> np.ndarr
                         if ok2:
                             buf = _push(buf, n, p, tc, td)
                             n += 1
-    return buf[:n]
+                            if sub[row, col]:
+                                bsub = _push(bsub, m, p, tc, td)
+                                m += 1
+    return buf[:n], bsub[:m]
 
 
 @numba.njit(cache=True)
@@ -324,14 +350,16 @@ def _merge(raw: np.ndarray) -> np.ndarray:
 
 
 @numba.njit(cache=True)
-def _true_classes(pts: np.ndarray, classes: np.ndarray, safety: bool) -> np.ndarray:
-    """True class of each point: blocked / buffer / outside / ok by the closed squares it lies on.
+def _true_classes(pts: np.ndarray, classes: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """True class of each point, with and without the safety feature: blocked / buffer /
+    outside / ok by the closed squares it lies on (buffer only counts with safety).
 
     Membership ``x - ½ ≤ px ≤ x + ½`` is tested against the exactly representable
     half-integers, so a point on a border is judged without rounding error.
     """
     h, w = classes.shape
-    out = np.zeros(pts.shape[0], dtype=np.uint8)
+    with_safety = np.zeros(pts.shape[0], dtype=np.uint8)
+    without = np.zeros(pts.shape[0], dtype=np.uint8)
     for i in range(pts.shape[0]):
         px, py = pts[i, 0], pts[i, 1]
         fx, fy = int(np.floor(px)), int(np.floor(py))
@@ -350,15 +378,35 @@ def _true_classes(pts: np.ndarray, classes: np.ndarray, safety: bool) -> np.ndar
                     c = classes[cy, cx]
                     if c == BLOCKED:
                         blk = True
-                    elif c == BUFFER and safety:
+                    elif c == BUFFER:
                         buf = True
         if blk:
-            out[i] = BLOCKED_HIT
+            with_safety[i] = without[i] = BLOCKED_HIT
         elif buf:
-            out[i] = BUFFER_HIT
+            with_safety[i] = BUFFER_HIT
+            if outside:
+                without[i] = OUTSIDE
         elif outside:
-            out[i] = OUTSIDE
-    return out
+            with_safety[i] = without[i] = OUTSIDE
+    return with_safety, without
+
+
+@numba.njit(cache=True)
+def _exact_kernel(ctrl: np.ndarray, deg: np.ndarray, power: np.ndarray, pts: np.ndarray, classes: np.ndarray,
+                  forb: np.ndarray, sub: np.ndarray, eps: float):
+    """The exact verdict's arrays with the safety feature (forbidden ``forb``) and without
+    (``sub``), in one call: per setting the true classes of ``pts``, the merged contact
+    intervals, their middle points and the clearance (0.0 when in contact)."""
+    cls_s, cls_n = _true_classes(pts, classes)
+    raw_s, raw_n = _contact_kernel(power, forb, sub, eps)
+    iv_s, iv_n = _merge(raw_s), _merge(raw_n)
+    mid_s, mid_n = np.empty((iv_s.shape[0], 2)), np.empty((iv_n.shape[0], 2))
+    for iv, mid in ((iv_s, mid_s), (iv_n, mid_n)):
+        for k in range(iv.shape[0]):
+            mid[k, 0], mid[k, 1] = _point(ctrl, deg, int(iv[k, 0]), 0.5 * (iv[k, 1] + iv[k, 2]))
+    clear_s = _clearance_kernel(power, forb) if iv_s.shape[0] == 0 else 0.0
+    clear_n = _clearance_kernel(power, sub) if iv_n.shape[0] == 0 else 0.0
+    return cls_s, cls_n, iv_s, iv_n, mid_s, mid_n, clear_s, clear_n
 
 
 @numba.njit(cache=True)
@@ -557,6 +605,7 @@ class ExactValidator:
         self._forb: dict[bool, np.ndarray] = {}
         self._tree: dict[bool, tuple[shapely.STRtree, np.ndarray]] = {}
         self._region: dict[bool, shapely.Geometry] = {}
+        self._last: tuple[Trajectory, tuple[Verdict, Verdict]] | None = None
 
     def forbidden(self, *, safety: bool) -> np.ndarray:
         """uint8 raster [y, x] of forbidden cells (1) for this safety setting."""
@@ -595,8 +644,9 @@ class ExactValidator:
 
     def contact_intervals(self, traj: Trajectory, *, safety: bool = True) -> np.ndarray:
         """c×3 ``(piece, t_start, t_end)`` where the curve meets the closed forbidden region."""
-        raw = _contact_kernel(traj.coefficients, self.forbidden(safety=safety), CONTACT_TOLERANCE)
-        return _merge(raw)
+        raw = _contact_kernel(traj.coefficients, self.forbidden(safety=True), self.forbidden(safety=False),
+                              CONTACT_TOLERANCE)
+        return _merge(raw[0 if safety else 1])
 
     def clearance(self, traj: Trajectory, *, safety: bool = True) -> float:
         """Exact minimum distance from the curve to the forbidden squares and the map's outside.
@@ -617,22 +667,34 @@ class ExactValidator:
         _, dist = self._strtree(safety).query_nearest(lines, return_distance=True, all_matches=False)
         return float(dist.min()) if len(dist) else float("inf")
 
-    def validate(self, traj: Trajectory, *, safety: bool = True) -> Verdict:
-        """Exact verdict, true point classes, clearance and contacts of ``traj`` (see module docstring)."""
-        safety = bool(safety)
+    def verdicts(self, traj: Trajectory) -> tuple[Verdict, Verdict]:
+        """The exact verdicts of ``traj`` with and without the safety feature, from one kernel call."""
         pts = traj.sample()
-        cls = _true_classes(pts, self.env.classes, safety)
-        iv = self.contact_intervals(traj, safety=safety)
-        ok = iv.shape[0] == 0
-        if ok:
-            clear = self.clearance(traj, safety=safety)
-            if clear <= 0.0:  # pragma: no cover - only within CONTACT_TOLERANCE of a square
-                clear = CONTACT_TOLERANCE
-            contacts = _EMPTY2
-        else:
-            clear = 0.0
-            contacts = traj.evaluate(iv[:, 0].astype(np.int64), 0.5 * (iv[:, 1] + iv[:, 2]))
-        return Verdict("exact", safety, ok, pts, cls, clear, contacts, iv)
+        out = _exact_kernel(traj._ctrl, traj._deg, traj._power, pts, self.env.classes,  # type: ignore[attr-defined]
+                            self.forbidden(safety=True), self.forbidden(safety=False), CONTACT_TOLERANCE)
+        for a in out[:6]:
+            a.setflags(write=False)
+        res = []
+        for k, safety in enumerate((True, False)):
+            cls, iv, mid, clear = out[k], out[2 + k], out[4 + k], float(out[6 + k])
+            ok = iv.shape[0] == 0
+            if ok:
+                if clear <= 0.0:  # pragma: no cover - only within CONTACT_TOLERANCE of a square
+                    clear = CONTACT_TOLERANCE
+                mid = _EMPTY2
+            res.append(Verdict._of("exact", safety, ok, pts, cls, clear, mid, iv))
+        return res[0], res[1]
+
+    def validate(self, traj: Trajectory, *, safety: bool = True) -> Verdict:
+        """Exact verdict, true point classes, clearance and contacts of ``traj`` (see module docstring).
+
+        Both settings are judged in one pass and kept for the last trajectory, so asking for
+        the other setting of the same trajectory next costs nothing.
+        """
+        last = self._last
+        if last is None or last[0] is not traj:
+            last = self._last = (traj, self.verdicts(traj))
+        return last[1][0 if safety else 1]
 
 
 # A few recently used validators, so validate_exact() does not rebuild the geometry

@@ -1,0 +1,137 @@
+"""The work after the search, built once per path and shared by every approach of a run.
+
+The approaches of a run smooth the same grid path, and many of them make the same curve:
+``bezier4`` is the first iteration of ``adaptive`` and of ``adaptive_corner`` (whatever
+its driver), which often pass at once. A :class:`PathWork` holds, for one environment and
+one path:
+
+* the environment's exact-validator geometry (one :class:`~planners.validate.ExactValidator`);
+* every set of inserted points asked for, constructed once (:func:`planners.bezier._construct`);
+* per distinct curve: its samples, both rounding verdicts, both exact verdicts and its shape
+  metrics, each computed by one compiled kernel call the first time it is asked for, and
+  handed out as the same (immutable) objects afterwards.
+
+A curve's results depend on its pieces alone, so sharing them changes no value: a
+trajectory built here is equal, field for field, to the one :func:`planners.smoothing.smooth`
+builds without a ``PathWork``.
+"""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from .arrays import readonly
+from .bezier import Trajectory, _Built, _construct, as_path
+from .metrics import ShapeMetrics, shape_metrics
+from .validate import ExactValidator, Verdict, rounding_verdicts
+
+if TYPE_CHECKING:  # pragma: no cover
+    from .grid import Environment
+
+__all__ = ["PathWork"]
+
+
+class _Curve:
+    """What one distinct curve of a path has computed so far."""
+
+    __slots__ = ("built", "samples", "lengths", "rounding", "exact", "metrics")
+
+    def __init__(self, built: _Built) -> None:
+        self.built = built
+        self.samples = self.lengths = None
+        self.rounding: tuple[Verdict, Verdict] | None = None
+        self.exact: tuple[Verdict, Verdict] | None = None
+        self.metrics: ShapeMetrics | None = None
+
+
+class PathWork:
+    """Smoothing, validation and metrics of one path in one environment, each done once.
+
+    ``env`` may be ``None`` for a plain approach's curves (no validation then).
+    ``exact``: a prebuilt :class:`~planners.validate.ExactValidator` of ``env`` (built on
+    first need otherwise).
+    """
+
+    def __init__(self, env: "Environment | None", path: object, exact: ExactValidator | None = None) -> None:
+        self.env = env
+        self.path = readonly(as_path(path))
+        self._exact = exact
+        self._curves: dict[bytes, _Curve] = {}
+        self._of_pieces: dict[int, _Curve] = {}  # id(built.pieces) -> curve (the curves keep them alive)
+        keep = np.ones(len(self.path), dtype=bool)
+        keep[1:] = np.any(self.path[1:] != self.path[:-1], axis=1)
+        #: Indices of the path's non-zero-length segments.
+        self.segments = np.flatnonzero(keep[1:])
+        #: Indices into ``path`` of the interior waypoints of its repeat-free version (the corners).
+        self.corners = np.flatnonzero(keep)[1:-1].astype(np.int64)
+
+    @property
+    def exact(self) -> ExactValidator:
+        if self._exact is None:
+            self._exact = ExactValidator(self.env)
+        return self._exact
+
+    # ------------------------------------------------------------------ curves
+    def build(self, F: np.ndarray, counts: np.ndarray) -> _Built:
+        """The pieces for flat fractions ``F`` (``counts[s]`` on path segment ``s``), constructed once."""
+        F = np.ascontiguousarray(F, dtype=np.float64)
+        counts = np.ascontiguousarray(counts, dtype=np.int64)
+        key = F.tobytes() + counts.tobytes()
+        curve = self._curves.get(key)
+        if curve is None:
+            curve = _Curve(_construct(self.path, F.copy(), counts))
+            self._curves[key] = curve
+            self._of_pieces[id(curve.built.pieces)] = curve
+        return curve.built
+
+    def trajectory(self, approach: str, built: _Built, **kw) -> Trajectory:
+        """A :class:`Trajectory` of this path on ``built`` (from :meth:`build`), sharing its samples."""
+        traj = Trajectory._built(approach, self.path, built, **kw)
+        curve = self._of_pieces[id(built.pieces)]
+        if curve.samples is not None:
+            traj.__dict__.update(_samples=curve.samples, _lengths=curve.lengths)
+        return traj
+
+    def _curve(self, traj: Trajectory) -> _Curve | None:
+        curve = self._of_pieces.get(id(traj.pieces))
+        if curve is None or curve.built.pieces is not traj.pieces:
+            return None
+        if curve.samples is None:
+            curve.samples = traj._sampled()
+            curve.lengths = traj.arc_lengths()
+        return curve
+
+    # ------------------------------------------------------------- judgements
+    def rounding(self, traj: Trajectory) -> tuple[Verdict, Verdict]:
+        """Both rounding verdicts (with, without the safety feature) of ``traj``."""
+        curve = self._curve(traj)
+        if curve is None:
+            return rounding_verdicts(self.env, traj)
+        if curve.rounding is None:
+            curve.rounding = rounding_verdicts(self.env, traj)
+        return curve.rounding
+
+    def exact_verdicts(self, traj: Trajectory) -> tuple[Verdict, Verdict]:
+        """Both exact verdicts (with, without the safety feature) of ``traj``."""
+        curve = self._curve(traj)
+        if curve is None:
+            return self.exact.verdicts(traj)
+        if curve.exact is None:
+            curve.exact = self.exact.verdicts(traj)
+        return curve.exact
+
+    def verdict(self, traj: Trajectory, validator: str, safety: bool) -> Verdict:
+        """The ``(validator, safety)`` verdict of ``traj``."""
+        pair = self.rounding(traj) if validator == "rounding" else self.exact_verdicts(traj)
+        return pair[0 if safety else 1]
+
+    def metrics(self, traj: Trajectory) -> ShapeMetrics:
+        """:func:`planners.metrics.shape_metrics` of ``traj``."""
+        curve = self._curve(traj)
+        if curve is None:
+            return shape_metrics(traj)
+        if curve.metrics is None:
+            curve.metrics = shape_metrics(traj)
+        return curve.metrics
