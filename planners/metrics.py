@@ -84,13 +84,16 @@ def _angle(u: np.ndarray, v: np.ndarray) -> np.ndarray:
 
 @numba.njit(cache=True)
 def _hull_bound(ax: float, ay: float, mx: float, my: float, bx: float, by: float,
-                poly: np.ndarray) -> tuple[float, float, float]:
+                poly: np.ndarray, segs: np.ndarray, ns: int) -> tuple[float, float, float]:
     """For the triangle ``(a, m, b)``: ``f(a)``, ``f(b)`` and ``min_j max_v d_j(v)`` over its
     vertices ``v``, where ``d_j`` is the distance to segment ``j`` of ``poly`` and
-    ``f = min_j d_j`` the distance to the polyline."""
+    ``f = min_j d_j`` the distance to the polyline; ``j`` runs over ``segs[:ns]``, which must
+    hold every segment that can attain one of the three minima (all of them, or
+    :func:`_near_segments`)."""
     k = poly.shape[0]
     fa = fb = ub = np.inf
-    for j in range(max(k - 1, 1)):
+    for q in range(ns):
+        j = segs[q]
         sx, sy = poly[j, 0], poly[j, 1]
         ex, ey = poly[min(j + 1, k - 1), 0] - sx, poly[min(j + 1, k - 1), 1] - sy
         L2 = ex * ex + ey * ey
@@ -122,12 +125,39 @@ def _blossom(ctrl: np.ndarray, i: int, u: float, v: float) -> tuple[float, float
 
 
 @numba.njit(cache=True)
-def _subarc(ctrl: np.ndarray, i: int, t0: float, t1: float, poly: np.ndarray) -> tuple[float, float, float]:
+def _subarc(ctrl: np.ndarray, i: int, t0: float, t1: float, poly: np.ndarray, segs: np.ndarray,
+            ns: int) -> tuple[float, float, float]:
     """:func:`_hull_bound` of the control triangle of piece ``i`` on ``[t0, t1]``."""
     ax, ay = _blossom(ctrl, i, t0, t0)
     mx, my = _blossom(ctrl, i, t0, t1)
     bx, by = _blossom(ctrl, i, t1, t1)
-    return _hull_bound(ax, ay, mx, my, bx, by, poly)
+    return _hull_bound(ax, ay, mx, my, bx, by, poly, segs, ns)
+
+
+@numba.njit(cache=True)
+def _near_segments(ctrl: np.ndarray, i: int, poly: np.ndarray, ub: float, out: np.ndarray) -> int:
+    """The segments of ``poly`` that can attain a minimum of :func:`_hull_bound` on a sub-arc of
+    piece ``i`` (written to ``out``; their count returned), given ``ub``, that bound on the
+    whole piece: a sub-arc's control triangle lies in the piece's, so its three minima are at
+    most ``ub``, and a segment farther than ``ub`` from the piece's bounding box attains none
+    (with a margin for rounding, so the minima are the same to the bit)."""
+    x_lo = min(ctrl[i, 0, 0], min(ctrl[i, 1, 0], ctrl[i, 2, 0]))
+    x_hi = max(ctrl[i, 0, 0], max(ctrl[i, 1, 0], ctrl[i, 2, 0]))
+    y_lo = min(ctrl[i, 0, 1], min(ctrl[i, 1, 1], ctrl[i, 2, 1]))
+    y_hi = max(ctrl[i, 0, 1], max(ctrl[i, 1, 1], ctrl[i, 2, 1]))
+    slack = 1e-12 * (1.0 + max(max(abs(x_lo), abs(x_hi)), max(abs(y_lo), abs(y_hi))))
+    lim = ub * (1.0 + 1e-9)
+    k = poly.shape[0]
+    m = 0
+    for j in range(max(k - 1, 1)):
+        e = min(j + 1, k - 1)
+        gx = max(0.0, max(min(poly[j, 0], poly[e, 0]) - x_hi, x_lo - max(poly[j, 0], poly[e, 0])))
+        gy = max(0.0, max(min(poly[j, 1], poly[e, 1]) - y_hi, y_lo - max(poly[j, 1], poly[e, 1])))
+        gx, gy = max(0.0, gx - slack), max(0.0, gy - slack)
+        if not gx * gx + gy * gy > lim * lim:
+            out[m] = j
+            m += 1
+    return m
 
 
 @numba.njit(cache=True)
@@ -135,12 +165,18 @@ def _max_deviation_kernel(ctrl: np.ndarray, poly: np.ndarray, tol: float) -> flo
     """``max_t dist(P(t), poly)`` over all pieces, attained and at most ``tol`` below the
     true maximum (best-first branch and bound, see :attr:`ShapeMetrics.max_deviation`)."""
     best = 0.0
+    n = ctrl.shape[0]
+    nseg = max(poly.shape[0] - 1, 1)
+    every = np.arange(nseg)
+    near = np.empty((n, nseg), dtype=np.int64)  # per piece, the segments that matter on its sub-arcs
+    nnear = np.empty(n, dtype=np.int64)
     heap = [(-np.inf, 0, 0.0, 0.0)]  # (-bound, piece, t0, t1); numba types the list by its first item
     heap.pop()
-    for i in range(ctrl.shape[0]):
-        fa, fb, ub = _subarc(ctrl, i, 0.0, 1.0, poly)
+    for i in range(n):
+        fa, fb, ub = _subarc(ctrl, i, 0.0, 1.0, poly, every, nseg)
         best = max(best, fa, fb)
         heapq.heappush(heap, (-ub, i, 0.0, 1.0))
+        nnear[i] = _near_segments(ctrl, i, poly, ub, near[i])
     while heap:
         neg, i, t0, t1 = heapq.heappop(heap)
         if -neg <= best + tol:
@@ -149,7 +185,7 @@ def _max_deviation_kernel(ctrl: np.ndarray, poly: np.ndarray, tol: float) -> flo
         if not t0 < tm < t1:
             continue  # t0, t1 adjacent floats: the sub-arc is a point up to rounding, its f counted
         for lo, hi in ((t0, tm), (tm, t1)):
-            fa, fb, ub = _subarc(ctrl, i, lo, hi, poly)
+            fa, fb, ub = _subarc(ctrl, i, lo, hi, poly, near[i], nnear[i])
             best = max(best, fa, fb)
             if ub > best + tol:
                 heapq.heappush(heap, (-ub, i, lo, hi))
@@ -284,12 +320,6 @@ def _metrics_kernel(ctrl: np.ndarray, deg: np.ndarray, power: np.ndarray, poly: 
     heading = _pairwise_sum(turn) + _pairwise_sum(tj0)
     dev = _max_deviation_kernel(ctrl, poly, dev_tol)
     return kmax, heading, gap, tjump, ratio, kjump, g1, c1, g2, c2, dev
-
-
-def _max_deviation(traj: Trajectory) -> float:
-    """Largest distance from the curve to the path polyline, to :data:`DEVIATION_TOLERANCE`."""
-    ctrl = traj._ctrl  # type: ignore[attr-defined]
-    return float(_max_deviation_kernel(ctrl, traj.path.astype(np.float64), DEVIATION_TOLERANCE))
 
 
 def shape_metrics(traj: Trajectory) -> ShapeMetrics:

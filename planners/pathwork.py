@@ -58,6 +58,8 @@ class PathWork:
         self.env = env
         self.path = readonly(as_path(path))
         self._exact = exact
+        self._source = path
+        self._named: dict[object, _Built] = {}
         self._curves: dict[bytes, _Curve] = {}
         self._of_pieces: dict[int, _Curve] = {}  # id(built.pieces) -> curve (the curves keep them alive)
         keep = np.ones(len(self.path), dtype=bool)
@@ -85,6 +87,18 @@ class PathWork:
             self._curves[key] = curve
             self._of_pieces[id(curve.built.pieces)] = curve
         return curve.built
+
+    def named(self, key: object, fractions) -> _Built:
+        """:meth:`build` of ``fractions()`` (flat fractions and counts), remembered under ``key``
+        (say ``("equal", 2)``) so that asking again costs a dictionary look-up."""
+        built = self._named.get(key)
+        if built is None:
+            built = self._named[key] = self.build(*fractions())
+        return built
+
+    def is_path(self, path: object) -> bool:
+        """Whether ``path`` is this work's path (the very object it was built from, or equal to it)."""
+        return path is self._source or path is self.path or np.array_equal(as_path(path), self.path)
 
     def trajectory(self, approach: str, built: _Built, **kw) -> Trajectory:
         """A :class:`Trajectory` of this path on ``built`` (from :meth:`build`), sharing its samples."""

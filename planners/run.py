@@ -135,11 +135,14 @@ def make_run(
             t = clock()
             traj = smooth(res.path, name, env=env, driver=driver, work=work)
             timing["smooth_s"] += clock() - t
-            verdicts = {}
-            for validator, safety in VERDICT_KEYS:
-                t = clock()
-                verdicts[(validator, safety)] = work.verdict(traj, validator, safety)
-                timing["rounding_s" if validator == "rounding" else "exact_s"] += clock() - t
+            t = clock()
+            rounding = work.rounding(traj)
+            t1 = clock()
+            exact = work.exact_verdicts(traj)
+            timing["exact_s"] += clock() - t1
+            timing["rounding_s"] += t1 - t
+            both = {"rounding": rounding, "exact": exact}
+            verdicts = {(v, safety): both[v][0 if safety else 1] for v, safety in VERDICT_KEYS}
             t = clock()
             metrics = work.metrics(traj)
             timing["metrics_s"] += clock() - t

@@ -103,8 +103,7 @@ def smooth(
     """
     approach, driver = check_smoothing(approach, driver)
     if work is not None:
-        p = as_path(path)
-        if not np.array_equal(p, work.path):
+        if not work.is_path(path):
             raise PlanningError("work: the PathWork was built for another path")
         if env is None:
             env = work.env
@@ -112,7 +111,7 @@ def smooth(
             raise PlanningError("work: the PathWork was built for another environment")
     if approach in PLAIN_APPROACHES:
         w = work if work is not None else PathWork(env, path)
-        return w.trajectory(approach, w.build(*_plain_fractions(approach, w.segments, len(w.path))))
+        return w.trajectory(approach, w.named(approach, lambda: _plain_fractions(approach, w.segments, len(w.path))))
     if env is None:
         raise PlanningError(f"env: approach {approach!r} validates as it goes and needs the environment (env=...)")
     if isinstance(max_iterations, bool) or not isinstance(max_iterations, (int, np.integer)) or max_iterations < 0:
@@ -144,18 +143,22 @@ _NONE = readonly(np.zeros(0, dtype=np.int64))
 def _adaptive(work: PathWork, driver: str, safety: bool, max_iterations: int) -> Trajectory:
     corners = readonly(work.corners)
     history: list[AdaptiveStep] = []
-    counts = np.zeros(max(len(work.path) - 1, 0), dtype=np.int64)
     it = 0
     while True:
-        k = 2 + it
-        counts[work.segments] = k
-        built = work.build(np.tile(equal_fractions(k), len(work.segments)), counts)
+        built = work.named(("equal", 2 + it), lambda: _equal_fractions(work, 2 + it))
         ok = work.verdict(work.trajectory("adaptive", built, driver=driver), driver, safety).ok
         history.append(AdaptiveStep._of(it, built.pieces, built.fractions, corners if it else _NONE, ok))
         if ok or it >= max_iterations or len(corners) == 0:
             break
         it += 1
     return work.trajectory("adaptive", built, iterations=it, converged=ok, history=tuple(history), driver=driver)
+
+
+def _equal_fractions(work: PathWork, k: int) -> tuple[np.ndarray, np.ndarray]:
+    """Flat fractions and counts of ``k`` equally spaced points on every non-zero segment."""
+    counts = np.zeros(max(len(work.path) - 1, 0), dtype=np.int64)
+    counts[work.segments] = k
+    return np.tile(equal_fractions(k), len(work.segments)), counts
 
 
 def _failing_corners(verdict: Verdict, traj: Trajectory, corner_of_piece: np.ndarray) -> np.ndarray:
@@ -190,7 +193,7 @@ def _adaptive_corner(work: PathWork, driver: str, safety: bool, max_iterations: 
     tightened = _NONE
     it = 0
     while True:
-        built = work.build(*_corner_fractions(work, level))
+        built = work.named(("corner", level.tobytes()), lambda: _corner_fractions(work, level))
         traj = work.trajectory("adaptive_corner", built, driver=driver)
         verdict = work.verdict(traj, driver, safety)
         history.append(AdaptiveStep._of(it, built.pieces, built.fractions, tightened, verdict.ok))

@@ -233,7 +233,7 @@ def _monotone_splits(bx, by, cx, cy, splits):
     """Sorted ``t`` in [0, 1] splitting a quadratic ``a + b t + c t²`` where x' or y' is zero.
 
     On each part both coordinates are monotone, so its bounding box is that of its ends.
-    ``splits`` is a 4-slot scratch array.
+    ``splits`` is a 4-slot scratch array; the result is a view of it.
     """
     ns = 0
     splits[ns] = 0.0
@@ -250,7 +250,9 @@ def _monotone_splits(bx, by, cx, cy, splits):
             ns += 1
     splits[ns] = 1.0
     ns += 1
-    return np.sort(splits[:ns])
+    if ns == 4 and splits[2] < splits[1]:  # only the two inner values can be out of order
+        splits[1], splits[2] = splits[2], splits[1]
+    return splits[:ns]
 
 
 @numba.njit(cache=True, inline="always")
@@ -362,14 +364,16 @@ def _true_classes(pts: np.ndarray, classes: np.ndarray) -> tuple[np.ndarray, np.
     without = np.zeros(pts.shape[0], dtype=np.uint8)
     for i in range(pts.shape[0]):
         px, py = pts[i, 0], pts[i, 1]
-        fx, fy = int(np.floor(px)), int(np.floor(py))
+        # the one or two columns (rows) whose closed strip holds px (py): floor(px + ½) and,
+        # on a border, the one before it (x + ½ is exact for |x| < 2**52)
+        fx, fy = int(np.floor(px + 0.5)), int(np.floor(py + 0.5))
         blk = False
         buf = False
         outside = False
-        for cy in range(fy - 1, fy + 2):
+        for cy in range(fy - 1, fy + 1):
             if not (cy - 0.5 <= py <= cy + 0.5):
                 continue
-            for cx in range(fx - 1, fx + 2):
+            for cx in range(fx - 1, fx + 1):
                 if not (cx - 0.5 <= px <= cx + 0.5):
                     continue
                 if cx < 0 or cx >= w or cy < 0 or cy >= h:
@@ -479,6 +483,35 @@ def _box_dist(px: float, py: float, col: int, row: int) -> float:
 
 
 @numba.njit(cache=True)
+def _segment_box_dist(x0: float, y0: float, x1: float, y1: float, col: int, row: int) -> float:
+    """Distance from the segment ``(x0, y0)–(x1, y1)`` to the closed square of ``(col, row)``:
+    0 if they meet (slab test), else attained at an end of the segment or a corner of the square."""
+    dx, dy = x1 - x0, y1 - y0
+    lo, hi = 0.0, 1.0
+    meets = True
+    for p0, d, a, b in ((x0, dx, col - 0.5, col + 0.5), (y0, dy, row - 0.5, row + 0.5)):
+        if d == 0.0:
+            if p0 < a or p0 > b:
+                meets = False
+        else:
+            ta, tb = (a - p0) / d, (b - p0) / d
+            if ta > tb:
+                ta, tb = tb, ta
+            lo, hi = max(lo, ta), min(hi, tb)
+    if meets and lo <= hi:
+        return 0.0
+    best = min(_box_dist(x0, y0, col, row), _box_dist(x1, y1, col, row))
+    L2 = dx * dx + dy * dy
+    for kx in (col - 0.5, col + 0.5):
+        for ky in (row - 0.5, row + 0.5):
+            u = 0.0
+            if L2 > 0.0:
+                u = min(max(((kx - x0) * dx + (ky - y0) * dy) / L2, 0.0), 1.0)
+            best = min(best, np.hypot(x0 + u * dx - kx, y0 + u * dy - ky))
+    return best
+
+
+@numba.njit(cache=True)
 def _part_square_dist(ax, ay, bx, by, cx, cy, s0, s1, col, row, roots) -> float:
     """Exact distance from the monotone part P([s0, s1]) to the closed square of (col, row).
 
@@ -535,6 +568,25 @@ def _clearance_kernel(power: np.ndarray, forb: np.ndarray) -> float:
                     best = d
     if best <= 0.0:
         return 0.0
+    # A first bound: the part ends' distances to the squares near them (values the exact
+    # search below computes too, so the minimum is the same), which prunes that search.
+    for q in range(npart):
+        p = int(parts[q, 0])
+        ax, ay = power[p, 0, 0], power[p, 0, 1]
+        bx, by = power[p, 1, 0], power[p, 1, 1]
+        cx, cy = power[p, 2, 0], power[p, 2, 1]
+        r = min(2.0, best)
+        c_lo, c_hi = _columns(_f(ax, bx, cx, parts[q, 1]), _f(ax, bx, cx, parts[q, 2]), r, w)
+        for col in range(c_lo, c_hi + 1):
+            ok, ta, tb, r_lo, r_hi = _column_rows(ax, ay, bx, by, cx, cy, parts[q, 1], parts[q, 2], col, r, h)
+            for row in range(r_lo, r_hi + 1):
+                if forb[row, col]:
+                    for t in (parts[q, 1], parts[q, 2]):
+                        d = _box_dist(_f(ax, bx, cx, t), _f(ay, by, cy, t), col, row)
+                        if d < best:
+                            best = d
+    if best <= 0.0:
+        return 0.0
     for q in range(npart):
         p = int(parts[q, 0])
         s0, s1 = parts[q, 1], parts[q, 2]
@@ -545,7 +597,8 @@ def _clearance_kernel(power: np.ndarray, forb: np.ndarray) -> float:
         y0, y1 = _f(ay, by, cy, s0), _f(ay, by, cy, s1)
         xmin, xmax = min(x0, x1), max(x0, x1)
         ymin, ymax = min(y0, y1), max(y0, y1)
-        r = min(1.0, best)
+        sag = 0.25 * np.hypot(cx, cy) * (s1 - s0) * (s1 - s0)  # max |P(t) - chord(t)| = |C| h²/4
+        r = min(2.0, best)
         while True:
             # squares within Chebyshev distance r of the part (a superset of the Euclidean r-ball)
             c_lo, c_hi = _columns(x0, x1, r, w)
@@ -557,6 +610,10 @@ def _clearance_kernel(power: np.ndarray, forb: np.ndarray) -> float:
                     gx = max(0.0, max((col - 0.5) - xmax, xmin - (col + 0.5)))
                     gy = max(0.0, max((row - 0.5) - ymax, ymin - (row + 0.5)))
                     if gx * gx + gy * gy >= best * best:
+                        continue
+                    # the part lies within `sag` of its chord: a square that far beyond best from
+                    # the chord is skipped (the margin dwarfs rounding, so the minimum is the same)
+                    if _segment_box_dist(x0, y0, x1, y1, col, row) - sag > best + 1e-9:
                         continue
                     d = _part_square_dist(ax, ay, bx, by, cx, cy, s0, s1, col, row, roots)
                     if d < best:
