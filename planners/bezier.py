@@ -269,17 +269,23 @@ _NO_FRACTIONS = readonly(np.zeros(0, dtype=np.float64))
 
 def _construct(path: np.ndarray, F: np.ndarray, counts: np.ndarray) -> _Built:
     """:func:`construct` of a C-contiguous int64 path and flat fractions (``counts[s]`` for segment ``s``)."""
-    err, seg, st, starts, deg, corners, used, ctrl, power = _construct_kernel(path, F, counts)
+    err, seg, fl, ints, m, n = _construct_kernel(path, F, counts)
     if err == 1:
         o = int(counts[:seg].sum())
         raise PlanningError(f"fractions: segment {seg} needs strictly increasing values in (0, 1), "
                             f"got {F[o:o + counts[seg]].tolist()}")
     if err == 2:
         raise PlanningError(f"fractions: interior segment {seg} needs at least one inserted point")
-    for arr in (st, deg, corners, ctrl, power):
-        arr.setflags(write=False)
+    fl.setflags(write=False)
+    ints.setflags(write=False)
+    st = fl[:2 * m].reshape(m, 2)
+    ctrl = fl[2 * m:2 * m + 6 * n].reshape(n, 3, 2)
+    power = fl[2 * m + 6 * n:].reshape(n, 3, 2)
+    deg, corners = ints[n:2 * n], ints[2 * n:3 * n]
+    il = ints.tolist()
+    pieces = tuple([st[a:a + d + 1] for a, d in zip(il[:n], il[n:2 * n])])
     F = readonly(F, np.float64)
-    pieces = tuple(st[a:a + d + 1] for a, d in zip(starts.tolist(), deg.tolist()))
+    used = il[3 * n:]
     out = []
     o = 0
     for c in counts.tolist():
@@ -547,9 +553,11 @@ class Trajectory(ValueEq):
     def _sampled(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         cached = self._samples  # type: ignore[attr-defined]
         if cached is None:
-            lengths, pts, idx, t = _sample_kernel(self._ctrl, self._deg, self._power)  # type: ignore[attr-defined]
-            for a in (lengths, pts, idx, t):
-                a.setflags(write=False)
+            fl, idx = _sample_kernel(self._ctrl, self._deg, self._power)  # type: ignore[attr-defined]
+            fl.setflags(write=False)
+            idx.setflags(write=False)
+            n, m = self.n_pieces, len(idx)
+            lengths, pts, t = fl[:n], fl[n:n + 2 * m].reshape(m, 2), fl[n + 2 * m:]
             cached = (pts, idx, t)
             object.__setattr__(self, "_samples", cached)
             object.__setattr__(self, "_lengths", lengths)
@@ -628,40 +636,46 @@ def _arc_lengths(power: np.ndarray, deg: np.ndarray) -> np.ndarray:
 
 @numba.njit(cache=True)
 def _sample_kernel(ctrl: np.ndarray, deg: np.ndarray, power: np.ndarray):
-    """Arc lengths of the pieces and the samples of the module docstring: (lengths, points, piece, t)."""
+    """Arc lengths of the ``n`` pieces and the ``m`` samples of the module docstring:
+    ``(floats, piece)``, ``floats`` packing the lengths, the points (m×2) and their ``t``."""
     n = ctrl.shape[0]
-    lengths = np.empty(n)
     steps = np.empty(n, dtype=np.int64)
     m = 1
+    out = np.empty(n)
     for i in range(n):
-        lengths[i] = _arc_length(power, deg, i)
-        steps[i] = max(2, int(np.ceil(lengths[i] / SAMPLE_SPACING - _CEIL_SLACK)))
+        out[i] = _arc_length(power, deg, i)
+        steps[i] = max(2, int(np.ceil(out[i] / SAMPLE_SPACING - _CEIL_SLACK)))
         m += steps[i]
-    pts = np.empty((m, 2))
+    fl = np.empty(n + 3 * m)
+    for i in range(n):
+        fl[i] = out[i]
     idx = np.empty(m, dtype=np.int64)
-    t = np.empty(m)
+    p, tt = n, n + 2 * m  # point k at fl[p + 2k], its t at fl[tt + k]
     idx[0] = 0
-    t[0] = 0.0
-    pts[0, 0], pts[0, 1] = _point(ctrl, deg, 0, 0.0)
+    fl[tt] = 0.0
+    fl[p], fl[p + 1] = _point(ctrl, deg, 0, 0.0)
     k = 1
     for i in range(n):
         for j in range(1, steps[i] + 1):
             idx[k] = i
-            t[k] = j / steps[i]
-            pts[k, 0], pts[k, 1] = _point(ctrl, deg, i, t[k])
+            u = j / steps[i]
+            fl[tt + k] = u
+            fl[p + 2 * k], fl[p + 2 * k + 1] = _point(ctrl, deg, i, u)
             k += 1
-    return lengths, pts, idx, t
+    return fl, idx
 
 
 @numba.njit(cache=True)
 def _construct_kernel(path: np.ndarray, F: np.ndarray, counts: np.ndarray):
     """:func:`construct` on flat fractions ``F`` (``counts[s]`` of them for path segment ``s``).
 
-    Returns ``(error, segment, stations, piece_start, deg, corners, used, ctrl, power)``:
-    ``error`` 1 for bad fractions on ``segment``, 2 for an interior segment without any,
-    else 0; piece ``i`` is ``stations[piece_start[i] : piece_start[i] + deg[i] + 1]``;
-    ``used[f]`` whether fraction ``f`` of ``F`` is used; ``ctrl``/``power`` as :class:`Trajectory`
-    keeps them.
+    Returns ``(error, segment, floats, ints, m, n)``: ``error`` 1 for bad fractions on
+    ``segment``, 2 for an interior segment without any, else 0; ``floats`` packs the ``m``
+    stations (m×2), then ``ctrl`` and ``power`` (n×3×2 each, as :class:`Trajectory` keeps
+    them) of the ``n`` pieces; ``ints`` packs per piece its first station, its degree and
+    its corner (the path index it turns at, -1 if linear), then per fraction of ``F``
+    whether it is used (piece ``i`` is ``stations[first_i : first_i + deg_i + 1]``). Two
+    arrays, because handing an array back to Python costs about a microsecond each.
     """
     k = path.shape[0]
     nf = F.shape[0]
@@ -676,8 +690,7 @@ def _construct_kernel(path: np.ndarray, F: np.ndarray, counts: np.ndarray):
         for f in range(off[s], off[s] + counts[s]):
             v = F[f]
             if not (0.0 < v < 1.0) or (f > off[s] and not F[f - 1] < v):
-                return (1, s, np.empty((0, 2)), np.empty(0, np.int64), np.empty(0, np.int64),
-                        np.empty(0, np.int64), used, np.empty((0, 3, 2)), np.empty((0, 3, 2)))
+                return 1, s, np.empty(0), np.empty(0, np.int64), 0, 0
     keep = np.empty(k, dtype=np.int64)
     nk = 0
     for i in range(k):
@@ -699,8 +712,7 @@ def _construct_kernel(path: np.ndarray, F: np.ndarray, counts: np.ndarray):
         for j in range(nseg):
             s = keep[j + 1] - 1
             if counts[s] == 0 and 0 < j < nseg - 1:
-                return (2, s, np.empty((0, 2)), np.empty(0, np.int64), np.empty(0, np.int64),
-                        np.empty(0, np.int64), used, np.empty((0, 3, 2)), np.empty((0, 3, 2)))
+                return 2, s, np.empty(0), np.empty(0, np.int64), 0, 0
             nq += counts[s]
         # Stations in order: P0, the points of segment 0, the control point P1, ..., Pn.
         st = np.empty((nq + nseg + 1, 2))
@@ -740,21 +752,29 @@ def _construct_kernel(path: np.ndarray, F: np.ndarray, counts: np.ndarray):
             i += 1
             e += d
     n = starts.shape[0]
-    ctrl = np.empty((n, 3, 2))
-    power = np.zeros((n, 3, 2))
+    out = np.zeros(2 * nst + 12 * n)
+    for e in range(nst):
+        out[2 * e], out[2 * e + 1] = st[e, 0], st[e, 1]
+    c0, w0 = 2 * nst, 2 * nst + 6 * n  # ctrl[i, j, d] at c0 + 6i + 2j + d, power likewise at w0
     for i in range(n):
         a = starts[i]
         for d in range(2):
+            c, w = c0 + 6 * i + d, w0 + 6 * i + d
             p0 = st[a, d]
             if degs[i] == 1:
                 p1 = st[a + 1, d]
-                ctrl[i, 0, d], ctrl[i, 1, d], ctrl[i, 2, d] = p0, 0.5 * (p0 + p1), p1
-                power[i, 0, d], power[i, 1, d] = p0, p1 - p0
+                out[c], out[c + 2], out[c + 4] = p0, 0.5 * (p0 + p1), p1
+                out[w], out[w + 2] = p0, p1 - p0
             else:
                 p1, p2 = st[a + 1, d], st[a + 2, d]
-                ctrl[i, 0, d], ctrl[i, 1, d], ctrl[i, 2, d] = p0, p1, p2
-                power[i, 0, d], power[i, 1, d], power[i, 2, d] = p0, 2.0 * (p1 - p0), p0 - 2.0 * p1 + p2
-    return 0, -1, st, starts, degs, corners, used, ctrl, power
+                out[c], out[c + 2], out[c + 4] = p0, p1, p2
+                out[w], out[w + 2], out[w + 4] = p0, 2.0 * (p1 - p0), p0 - 2.0 * p1 + p2
+    ints = np.empty(3 * n + nf, dtype=np.int64)
+    for i in range(n):
+        ints[i], ints[n + i], ints[2 * n + i] = starts[i], degs[i], corners[i]
+    for f in range(nf):
+        ints[3 * n + f] = 1 if used[f] else 0
+    return 0, -1, out, ints, nst, n
 
 
 def _collinear_length(B: np.ndarray, C: np.ndarray, t0: np.ndarray) -> np.ndarray:

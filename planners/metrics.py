@@ -268,7 +268,8 @@ def _curvature(power: np.ndarray, i: int, t: float) -> float:
 def _metrics_kernel(ctrl: np.ndarray, deg: np.ndarray, power: np.ndarray, poly: np.ndarray, tol: float,
                     dev_tol: float):
     """Everything :func:`shape_metrics` reports but the length, in one call:
-    ``(max_curvature, heading, gap, tangent_jump, speed_ratio, curvature_jump, g1, c1, g2, c2, deviation)``."""
+    ``(max_curvature, heading, joints, g1, c1, g2, c2, deviation)``, ``joints`` the rows gap,
+    tangent jump, speed ratio and curvature jump."""
     n = power.shape[0]
     kmax = -np.inf
     turn = np.empty(n)
@@ -288,7 +289,8 @@ def _metrics_kernel(ctrl: np.ndarray, deg: np.ndarray, power: np.ndarray, poly: 
         else:
             turn[i] = np.arctan2(abs(bx * ey - by * ex), dot)
     m = max(n - 1, 0)
-    gap, tjump, ratio, kjump = np.empty(m), np.empty(m), np.empty(m), np.empty(m)
+    joints = np.empty((4, m))  # one array back to Python, not four (each costs about a microsecond)
+    gap, tjump, ratio, kjump = joints[0], joints[1], joints[2], joints[3]
     tj0 = np.empty(m)  # tjump with nan as 0, for the heading sum
     g1 = c1 = g2 = c2 = True
     for i in range(m):
@@ -319,7 +321,7 @@ def _metrics_kernel(ctrl: np.ndarray, deg: np.ndarray, power: np.ndarray, poly: 
     c2 = c1 and c2
     heading = _pairwise_sum(turn) + _pairwise_sum(tj0)
     dev = _max_deviation_kernel(ctrl, poly, dev_tol)
-    return kmax, heading, gap, tjump, ratio, kjump, g1, c1, g2, c2, dev
+    return kmax, heading, joints, g1, c1, g2, c2, dev
 
 
 def shape_metrics(traj: Trajectory) -> ShapeMetrics:
@@ -328,13 +330,13 @@ def shape_metrics(traj: Trajectory) -> ShapeMetrics:
     Computed by compiled kernels (one call); see docs/design.md for how their values relate
     to a numpy evaluation of the same formulas.
     """
-    kmax, heading, gap, tjump, ratio, kjump, g1, c1, g2, c2, dev = _metrics_kernel(
+    kmax, heading, joints, g1, c1, g2, c2, dev = _metrics_kernel(
         traj._ctrl, traj._deg, traj._power, traj.path.astype(np.float64),  # type: ignore[attr-defined]
         CONTINUITY_TOLERANCE, DEVIATION_TOLERANCE)
-    for arr in (gap, tjump, ratio, kjump):
-        arr.setflags(write=False)
+    joints.setflags(write=False)
     m = object.__new__(ShapeMetrics)
     m.__dict__.update(length=traj.length, max_curvature=float(kmax), total_heading_change=float(heading),
-                      max_deviation=float(dev), joint_gap=gap, joint_tangent_jump=tjump, joint_speed_ratio=ratio,
-                      joint_curvature_jump=kjump, g1=bool(g1), c1=bool(c1), g2=bool(g2), c2=bool(c2))
+                      max_deviation=float(dev), joint_gap=joints[0], joint_tangent_jump=joints[1],
+                      joint_speed_ratio=joints[2], joint_curvature_jump=joints[3], g1=bool(g1), c1=bool(c1),
+                      g2=bool(g2), c2=bool(c2))
     return m

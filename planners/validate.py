@@ -65,6 +65,7 @@ CONTACT_TOLERANCE = 1e-9
 #: Chord error bound of the flattening used by the shapely cross-check of the clearance (cells).
 CLEARANCE_TOLERANCE = 1e-4
 
+_NAN = float("nan")
 _EMPTY2 = np.zeros((0, 2), dtype=np.float64)
 _EMPTY3 = np.zeros((0, 3), dtype=np.float64)
 for _a in (_EMPTY2, _EMPTY3):
@@ -129,30 +130,32 @@ class Verdict(ValueEq):
 
 # ------------------------------------------------------------------------ rounding
 @numba.njit(cache=True)
-def _rounding_classes(pts: np.ndarray, classes: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Class of each sample's rounded cell (half to even), with and without the safety feature."""
+def _rounding_classes(pts: np.ndarray, classes: np.ndarray):
+    """Class of each sample's rounded cell (half to even), row 0 with the safety feature, row 1
+    without, and the number of samples each fails."""
     h, w = classes.shape
-    with_safety = np.zeros(pts.shape[0], dtype=np.uint8)
-    without = np.zeros(pts.shape[0], dtype=np.uint8)
+    out = np.zeros((2, pts.shape[0]), dtype=np.uint8)  # rows: with, without the safety feature
+    bad_with = bad_without = 0
     for i in range(pts.shape[0]):
         x, y = int(np.rint(pts[i, 0])), int(np.rint(pts[i, 1]))
         if x < 0 or x >= w or y < 0 or y >= h:
-            with_safety[i] = without[i] = OUTSIDE
+            out[0, i] = out[1, i] = OUTSIDE
         elif classes[y, x] == BLOCKED:
-            with_safety[i] = without[i] = BLOCKED_HIT
+            out[0, i] = out[1, i] = BLOCKED_HIT
         elif classes[y, x] == BUFFER:
-            with_safety[i] = BUFFER_HIT
-    return with_safety, without
+            out[0, i] = BUFFER_HIT
+        bad_with += out[0, i] != OK
+        bad_without += out[1, i] != OK
+    return out, bad_with, bad_without
 
 
 def rounding_verdicts(env: Environment, traj: Trajectory) -> tuple[Verdict, Verdict]:
     """:func:`validate_rounding` with and without the safety feature, in one pass: (with, without)."""
     pts = traj.sample()
-    out = []
-    for safety, cls in zip((True, False), _rounding_classes(pts, env.classes)):
-        cls.setflags(write=False)
-        out.append(Verdict._of("rounding", safety, not cls.any(), pts, cls, float("nan"), _EMPTY2, _EMPTY3))
-    return out[0], out[1]
+    cls, bad_with, bad_without = _rounding_classes(pts, env.classes)
+    cls.setflags(write=False)
+    return (Verdict._of("rounding", True, bad_with == 0, pts, cls[0], _NAN, _EMPTY2, _EMPTY3),
+            Verdict._of("rounding", False, bad_without == 0, pts, cls[1], _NAN, _EMPTY2, _EMPTY3))
 
 
 def validate_rounding(env: Environment, traj: Trajectory, *, safety: bool = True) -> Verdict:
@@ -352,16 +355,15 @@ def _merge(raw: np.ndarray) -> np.ndarray:
 
 
 @numba.njit(cache=True)
-def _true_classes(pts: np.ndarray, classes: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """True class of each point, with and without the safety feature: blocked / buffer /
+def _true_classes(pts: np.ndarray, classes: np.ndarray) -> np.ndarray:
+    """True class of each point, row 0 with the safety feature, row 1 without: blocked / buffer /
     outside / ok by the closed squares it lies on (buffer only counts with safety).
 
     Membership ``x - ½ ≤ px ≤ x + ½`` is tested against the exactly representable
     half-integers, so a point on a border is judged without rounding error.
     """
     h, w = classes.shape
-    with_safety = np.zeros(pts.shape[0], dtype=np.uint8)
-    without = np.zeros(pts.shape[0], dtype=np.uint8)
+    out = np.zeros((2, pts.shape[0]), dtype=np.uint8)  # rows: with, without the safety feature
     for i in range(pts.shape[0]):
         px, py = pts[i, 0], pts[i, 1]
         # the one or two columns (rows) whose closed strip holds px (py): floor(px + ½) and,
@@ -385,32 +387,42 @@ def _true_classes(pts: np.ndarray, classes: np.ndarray) -> tuple[np.ndarray, np.
                     elif c == BUFFER:
                         buf = True
         if blk:
-            with_safety[i] = without[i] = BLOCKED_HIT
+            out[0, i] = out[1, i] = BLOCKED_HIT
         elif buf:
-            with_safety[i] = BUFFER_HIT
+            out[0, i] = BUFFER_HIT
             if outside:
-                without[i] = OUTSIDE
+                out[1, i] = OUTSIDE
         elif outside:
-            with_safety[i] = without[i] = OUTSIDE
-    return with_safety, without
+            out[0, i] = out[1, i] = OUTSIDE
+    return out
 
 
 @numba.njit(cache=True)
 def _exact_kernel(ctrl: np.ndarray, deg: np.ndarray, power: np.ndarray, pts: np.ndarray, classes: np.ndarray,
                   forb: np.ndarray, sub: np.ndarray, eps: float):
-    """The exact verdict's arrays with the safety feature (forbidden ``forb``) and without
-    (``sub``), in one call: per setting the true classes of ``pts``, the merged contact
-    intervals, their middle points and the clearance (0.0 when in contact)."""
-    cls_s, cls_n = _true_classes(pts, classes)
+    """The exact verdicts' arrays with the safety feature (forbidden ``forb``) and without
+    (``sub``), in one call: ``(classes, floats, c_with, c_without, clear_with, clear_without)``,
+    ``classes`` the true classes of ``pts`` (row 0 with, row 1 without), ``floats`` packing
+    the merged contact intervals (c_with×3, then c_without×3) and their middle points
+    (c_with×2, c_without×2); a clearance is 0.0 when in contact."""
+    cls = _true_classes(pts, classes)
     raw_s, raw_n = _contact_kernel(power, forb, sub, eps)
     iv_s, iv_n = _merge(raw_s), _merge(raw_n)
-    mid_s, mid_n = np.empty((iv_s.shape[0], 2)), np.empty((iv_n.shape[0], 2))
-    for iv, mid in ((iv_s, mid_s), (iv_n, mid_n)):
-        for k in range(iv.shape[0]):
-            mid[k, 0], mid[k, 1] = _point(ctrl, deg, int(iv[k, 0]), 0.5 * (iv[k, 1] + iv[k, 2]))
-    clear_s = _clearance_kernel(power, forb) if iv_s.shape[0] == 0 else 0.0
-    clear_n = _clearance_kernel(power, sub) if iv_n.shape[0] == 0 else 0.0
-    return cls_s, cls_n, iv_s, iv_n, mid_s, mid_n, clear_s, clear_n
+    cs, cn = iv_s.shape[0], iv_n.shape[0]
+    out = np.empty(5 * (cs + cn))
+    k = 0
+    for iv in (iv_s, iv_n):
+        for r in range(iv.shape[0]):
+            for c in range(3):
+                out[k] = iv[r, c]
+                k += 1
+    for iv in (iv_s, iv_n):
+        for r in range(iv.shape[0]):
+            out[k], out[k + 1] = _point(ctrl, deg, int(iv[r, 0]), 0.5 * (iv[r, 1] + iv[r, 2]))
+            k += 2
+    clear_s = _clearance_kernel(power, forb) if cs == 0 else 0.0
+    clear_n = _clearance_kernel(power, sub) if cn == 0 else 0.0
+    return cls, out, cs, cn, clear_s, clear_n
 
 
 @numba.njit(cache=True)
@@ -727,19 +739,22 @@ class ExactValidator:
     def verdicts(self, traj: Trajectory) -> tuple[Verdict, Verdict]:
         """The exact verdicts of ``traj`` with and without the safety feature, from one kernel call."""
         pts = traj.sample()
-        out = _exact_kernel(traj._ctrl, traj._deg, traj._power, pts, self.env.classes,  # type: ignore[attr-defined]
-                            self.forbidden(safety=True), self.forbidden(safety=False), CONTACT_TOLERANCE)
-        for a in out[:6]:
-            a.setflags(write=False)
+        cls, fl, cs, cn, clear_s, clear_n = _exact_kernel(
+            traj._ctrl, traj._deg, traj._power, pts, self.env.classes,  # type: ignore[attr-defined]
+            self.forbidden(safety=True), self.forbidden(safety=False), CONTACT_TOLERANCE)
+        cls.setflags(write=False)
+        fl.setflags(write=False)
+        m = 3 * (cs + cn)
+        iv = (fl[:3 * cs].reshape(cs, 3), fl[3 * cs:m].reshape(cn, 3))
+        mid = (fl[m:m + 2 * cs].reshape(cs, 2), fl[m + 2 * cs:].reshape(cn, 2))
         res = []
-        for k, safety in enumerate((True, False)):
-            cls, iv, mid, clear = out[k], out[2 + k], out[4 + k], float(out[6 + k])
-            ok = iv.shape[0] == 0
-            if ok:
+        for k, (c, clear) in enumerate(((cs, clear_s), (cn, clear_n))):
+            if c == 0:
                 if clear <= 0.0:  # pragma: no cover - only within CONTACT_TOLERANCE of a square
                     clear = CONTACT_TOLERANCE
-                mid = _EMPTY2
-            res.append(Verdict._of("exact", safety, ok, pts, cls, clear, mid, iv))
+                res.append(Verdict._of("exact", k == 0, True, pts, cls[k], float(clear), _EMPTY2, _EMPTY3))
+            else:
+                res.append(Verdict._of("exact", k == 0, False, pts, cls[k], 0.0, mid[k], iv[k]))
         return res[0], res[1]
 
     def validate(self, traj: Trajectory, *, safety: bool = True) -> Verdict:
