@@ -42,9 +42,11 @@ def main(argv=None) -> int:
         size = path.stat().st_size
         t1 = time.perf_counter()
         per_group: dict[str, dict[str, list[float]]] = defaultdict(lambda: defaultdict(list))
+        timings = []
         n = 0
         for run in read_runs(path):
             n += 1
+            timings.append(run.timing)
             for k in (*PHASES, "total_s"):
                 per_group[run.config["group"]][k].append(run.timing.get(k, 0.0))
         read_s = time.perf_counter() - t1
@@ -63,7 +65,31 @@ def main(argv=None) -> int:
     shares = {p: sum(sum(d[p]) for d in per_group.values()) / compute for p in PHASES}
     print("share of compute: " + ", ".join(f"{p.removesuffix('_s')} {100 * v:.0f} %" for p, v in shares.items())
           + f"; Run assembly: {100 * (1 - sum(shares.values())):.0f} % (archive encoding runs in the workers after this)")
+    after_search_ratio(timings)
     return 0
+
+
+# ---- issue #11 "After the search": the work after the search against the search itself ----------------
+AFTER_SEARCH = ("smooth_s", "rounding_s", "exact_s", "metrics_s")
+AFTER_SEARCH_TARGET = 3.0
+#: A run whose plan() call exceeds its search kernel by this much loaded numba's cache (each worker's first).
+CACHE_LOAD_S = 0.010
+
+
+def after_search_ratio(timings: list[dict[str, float]]) -> None:
+    """Print the summed after-search phases over the summed search time, against issue #11's 3x:
+    over the search kernel (``search_s``) and over the ``plan()`` call (``search_wall_s``), for
+    every run and for the runs that did not load compiled code (whose times are not steady)."""
+    runs = [t for t in timings if "search_s" in t]
+    steady = [t for t in runs if t["search_wall_s"] - t["search_s"] < CACHE_LOAD_S]
+    for name, sel in (("all runs", runs), (f"steady ({len(runs) - len(steady)} cache-loading runs left out)", steady)):
+        after = sum(t.get(k, 0.0) for t in sel for k in AFTER_SEARCH)
+        for denom in ("search_s", "search_wall_s"):
+            search = sum(t[denom] for t in sel)
+            ratio = after / search if search > 0 else float("inf")
+            verdict = "PASS" if ratio <= AFTER_SEARCH_TARGET else "MISS"
+            print(f"after search / {denom}, {name}: {after:.3f} s / {search:.3f} s = {ratio:.2f}x "
+                  f"(target <= {AFTER_SEARCH_TARGET:.0f}x): {verdict}")
 
 
 if __name__ == "__main__":

@@ -62,8 +62,9 @@ class PathWork:
         self._named: dict[object, _Built] = {}
         self._curves: dict[bytes, _Curve] = {}
         self._of_pieces: dict[int, _Curve] = {}  # id(built.pieces) -> curve (the curves keep them alive)
-        keep = np.ones(len(self.path), dtype=bool)
-        keep[1:] = np.any(self.path[1:] != self.path[:-1], axis=1)
+        p = self.path
+        keep = np.ones(len(p), dtype=bool)
+        keep[1:] = (p[1:, 0] != p[:-1, 0]) | (p[1:, 1] != p[:-1, 1])
         #: Indices of the path's non-zero-length segments.
         self.segments = np.flatnonzero(keep[1:])
         #: Indices into ``path`` of the interior waypoints of its repeat-free version (the corners).

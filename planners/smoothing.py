@@ -132,9 +132,18 @@ def _plain_fractions(approach: str, segments: np.ndarray, k: int) -> tuple[np.nd
     f = equal_fractions(1 if approach in ("bezier1", "bezier3") else 2)
     counts = np.zeros(max(k - 1, 0), dtype=np.int64)
     counts[segments] = f.size
-    if approach in ("bezier1", "bezier2") and len(segments):
-        counts[segments[[0, -1]]] = 0
-    return np.tile(f, int(np.count_nonzero(counts))), counts
+    with_points = len(segments)
+    if approach in ("bezier1", "bezier2") and with_points:
+        counts[segments[0]] = counts[segments[-1]] = 0
+        with_points = max(with_points - 2, 0)
+    return _repeat(f, with_points), counts
+
+
+def _repeat(f: np.ndarray, n: int) -> np.ndarray:
+    """``np.tile(f, n)`` for a short ``f`` (without np.tile's generality, which costs microseconds)."""
+    out = np.empty((n, f.size))
+    out[:] = f
+    return out.reshape(-1)
 
 
 _NONE = readonly(np.zeros(0, dtype=np.int64))
@@ -158,7 +167,7 @@ def _equal_fractions(work: PathWork, k: int) -> tuple[np.ndarray, np.ndarray]:
     """Flat fractions and counts of ``k`` equally spaced points on every non-zero segment."""
     counts = np.zeros(max(len(work.path) - 1, 0), dtype=np.int64)
     counts[work.segments] = k
-    return np.tile(equal_fractions(k), len(work.segments)), counts
+    return _repeat(equal_fractions(k), len(work.segments)), counts
 
 
 def _failing_corners(verdict: Verdict, traj: Trajectory, corner_of_piece: np.ndarray) -> np.ndarray:

@@ -580,21 +580,19 @@ def _clearance_kernel(power: np.ndarray, forb: np.ndarray) -> float:
                     best = d
     if best <= 0.0:
         return 0.0
-    # A first bound: the part ends' distances to the squares near them (values the exact
-    # search below computes too, so the minimum is the same), which prunes that search.
+    # A first bound: the part ends' distances to the forbidden squares within two cells of
+    # them (values the exact search below computes too, so the minimum is the same), which
+    # prunes that search.
     for q in range(npart):
         p = int(parts[q, 0])
-        ax, ay = power[p, 0, 0], power[p, 0, 1]
-        bx, by = power[p, 1, 0], power[p, 1, 1]
-        cx, cy = power[p, 2, 0], power[p, 2, 1]
-        r = min(2.0, best)
-        c_lo, c_hi = _columns(_f(ax, bx, cx, parts[q, 1]), _f(ax, bx, cx, parts[q, 2]), r, w)
-        for col in range(c_lo, c_hi + 1):
-            ok, ta, tb, r_lo, r_hi = _column_rows(ax, ay, bx, by, cx, cy, parts[q, 1], parts[q, 2], col, r, h)
-            for row in range(r_lo, r_hi + 1):
-                if forb[row, col]:
-                    for t in (parts[q, 1], parts[q, 2]):
-                        d = _box_dist(_f(ax, bx, cx, t), _f(ay, by, cy, t), col, row)
+        for t in (parts[q, 1], parts[q, 2]):
+            x = _f(power[p, 0, 0], power[p, 1, 0], power[p, 2, 0], t)
+            y = _f(power[p, 0, 1], power[p, 1, 1], power[p, 2, 1], t)
+            c0, r0 = int(np.floor(x + 0.5)), int(np.floor(y + 0.5))
+            for row in range(max(r0 - 2, 0), min(r0 + 3, h)):
+                for col in range(max(c0 - 2, 0), min(c0 + 3, w)):
+                    if forb[row, col]:
+                        d = _box_dist(x, y, col, row)
                         if d < best:
                             best = d
     if best <= 0.0:
