@@ -1,0 +1,278 @@
+"""The work after the search, built once per path (issue #11): the same values, computed once.
+
+Oracles: a numpy reference of the shape metrics (the formulas the compiled kernel replaced,
+evaluated with numpy's own ufuncs), numpy's own float64 sum, brute-force versions of the
+clearance and max-deviation searches without their pruning, a per-point rounding oracle,
+and runs smoothed without any sharing.
+"""
+
+from __future__ import annotations
+
+import heapq
+import math
+
+import numpy as np
+import pytest
+
+from planners.bezier import DEFAULT_SMOOTHINGS, Trajectory
+from planners.campaign_items import CampaignConfig, environment_for, items
+from planners.grid import BLOCKED, BUFFER, Environment
+from planners.metrics import (CONTINUITY_TOLERANCE, _max_deviation_kernel, _pairwise_sum, _subarc, shape_metrics)
+from planners.pathwork import PathWork
+from planners.run import make_run
+from planners.search import plan
+from planners.smoothing import smooth
+from planners.validate import (BLOCKED_HIT, BUFFER_HIT, OK, OUTSIDE, ExactValidator, _box_dist, _clearance_kernel,
+                               _monotone_splits, _part_square_dist, _true_classes, validate_rounding)
+
+
+def _campaign_paths(envs: int = 4):
+    cfg = CampaignConfig(envs=envs)
+    out = []
+    for it in items(cfg):
+        env, start, goal, _ = environment_for(cfg, it)
+        if start is None:
+            continue
+        res = plan(env, start, goal)
+        if res.found:
+            out.append((env, res.path))
+    return out
+
+
+PATHS = _campaign_paths()
+
+
+# ------------------------------------------------------------------ sharing changes nothing
+@pytest.mark.parametrize("k", range(len(PATHS)))
+def test_shared_work_gives_what_each_approach_gives_alone(k):
+    env, path = PATHS[k]
+    work = PathWork(env, path, ExactValidator(env))
+    for approach, driver in DEFAULT_SMOOTHINGS:
+        shared = smooth(path, approach, env=env, driver=driver, work=work)
+        alone = smooth(np.array(path), approach, env=env, driver=driver)  # a copy: no identity shortcut
+        assert shared == alone
+        assert shared.history == alone.history
+        ev = ExactValidator(env)
+        for safety in (True, False):
+            assert work.verdict(shared, "rounding", safety) == validate_rounding(env, alone, safety=safety)
+            assert work.verdict(shared, "exact", safety) == ev.validate(alone, safety=safety)
+        assert work.metrics(shared) == shape_metrics(alone)
+
+
+def test_a_curve_several_approaches_make_is_judged_once():
+    env, path = PATHS[0]
+    work = PathWork(env, path)
+    b4 = smooth(path, "bezier4", env=env, work=work)
+    ad = smooth(path, "adaptive", env=env, work=work)
+    assert ad.history[0].pieces == b4.pieces  # adaptive starts from bezier4
+    first = smooth(path, "adaptive_corner", env=env, work=work).history[0]
+    assert all(np.array_equal(a, b) for a, b in zip(first.pieces, b4.pieces))
+    assert work.rounding(b4) is work.rounding(smooth(path, "bezier4", env=env, work=work))
+    assert work.exact_verdicts(b4)[0] is work.exact_verdicts(ad)[0] or ad.pieces is not b4.pieces
+    assert len(work._curves) <= 4 + ad.iterations + 2 * len(work.corners)
+
+
+def test_work_refuses_another_path_or_environment():
+    from planners.errors import PlanningError
+
+    env, path = PATHS[0]
+    work = PathWork(env, path)
+    with pytest.raises(PlanningError, match="another path"):
+        smooth(path[:-1], "bezier1", work=work)
+    with pytest.raises(PlanningError, match="another environment"):
+        smooth(path, "adaptive", env=Environment.from_ascii("...\n..."), work=work)
+
+
+def test_make_run_keeps_every_verdict_and_metric_of_the_unshared_pipeline():
+    env, path = PATHS[1]
+    run = make_run(env, tuple(map(int, path[0])), tuple(map(int, path[-1])), trace=False)
+    ev = ExactValidator(env)
+    for rec in run.approaches:
+        traj = smooth(np.array(path), rec.trajectory.approach, env=env, driver=rec.trajectory.driver)
+        assert rec.trajectory == traj
+        assert rec.metrics == shape_metrics(traj)
+        for (validator, safety), v in rec.verdicts.items():
+            want = validate_rounding(env, traj, safety=safety) if validator == "rounding" else \
+                ev.validate(traj, safety=safety)
+            assert v == want
+
+
+# ------------------------------------------------------------------ the two settings at once
+def _rounding_oracle(env: Environment, pts: np.ndarray, safety: bool) -> np.ndarray:
+    out = []
+    for x, y in pts:
+        c, r = int(np.rint(x)), int(np.rint(y))
+        if not env.inside(c, r):
+            out.append(OUTSIDE)
+        elif env.classes[r, c] == BLOCKED:
+            out.append(BLOCKED_HIT)
+        elif env.classes[r, c] == BUFFER and safety:
+            out.append(BUFFER_HIT)
+        else:
+            out.append(OK)
+    return np.array(out, dtype=np.uint8)
+
+
+@pytest.mark.parametrize("k", range(0, len(PATHS), 3))
+def test_rounding_both_settings_against_a_per_point_oracle(k):
+    env, path = PATHS[k]
+    for approach in ("bezier1", "bezier4"):
+        traj = smooth(path, approach)
+        for safety in (True, False):
+            v = validate_rounding(env, traj, safety=safety)
+            want = _rounding_oracle(env, traj.sample(), safety)
+            assert np.array_equal(v.point_classes, want) and v.ok == (not want.any())
+
+
+def test_true_classes_on_borders_and_corners():
+    """Points on cell borders and corners (x + ½ integral) lie in two or four closed squares."""
+    env = Environment.from_ascii("....\n.#..\n....", buffer=1)  # (1, 1) blocked, the rest of the map its buffer but (3, *)
+    pts = np.array([[0.5, 0.5], [1.5, 1.5], [0.5, 0.0], [2.5, 1.0], [3.0, 1.0], [2.49, 2.5], [-0.5, -0.5],
+                    [-0.6, 0.0], [1.0, 0.5], [0.0, 0.0], [2.5, 2.5], [1.5, 2.6]])
+    got = _true_classes(pts, env.classes)
+    for safety, row in ((True, got[0]), (False, got[1])):
+        for (x, y), cls in zip(pts, row):
+            hit = set()
+            for r in range(-1, 4):
+                for c in range(-1, 4):
+                    if c - 0.5 <= x <= c + 0.5 and r - 0.5 <= y <= r + 0.5:
+                        hit.add("out" if not env.inside(c, r) else int(env.classes[r, c]))
+            want = (BLOCKED_HIT if BLOCKED in hit else BUFFER_HIT if (BUFFER in hit and safety)
+                    else OUTSIDE if "out" in hit else OK)
+            assert cls == want, (x, y, safety)
+
+
+# ------------------------------------------------------------------ pruned searches, brute force
+def _clearance_brute(power: np.ndarray, forb: np.ndarray) -> float:
+    """min over every monotone part and every forbidden square (and the outside) of the exact distance."""
+    h, w = forb.shape
+    best = math.inf
+    roots, splits = np.empty(3), np.empty(4)
+    rows, cols = np.nonzero(forb)
+    for p in range(power.shape[0]):
+        (ax, ay), (bx, by), (cx, cy) = power[p]
+        sp = _monotone_splits(bx, by, cx, cy, splits).copy()
+        for s0, s1 in zip(sp[:-1], sp[1:]):
+            for t in (s0, s1):
+                x, y = ax + t * (bx + t * cx), ay + t * (by + t * cy)
+                best = min(best, x + 0.5, w - 0.5 - x, y + 0.5, h - 0.5 - y)
+            for r, c in zip(rows.tolist(), cols.tolist()):
+                best = min(best, _part_square_dist(ax, ay, bx, by, cx, cy, s0, s1, c, r, roots))
+    return max(best, 0.0)
+
+
+@pytest.mark.parametrize("k", range(0, len(PATHS), 2))
+def test_clearance_is_the_minimum_over_every_square(k):
+    env, path = PATHS[k]
+    ev = ExactValidator(env)
+    for approach in ("bezier1", "bezier2", "bezier3", "bezier4"):
+        traj = smooth(path, approach)
+        for safety in (True, False):
+            if not ev.validate(traj, safety=safety).ok:
+                continue
+            forb = ev.forbidden(safety=safety)
+            assert _clearance_kernel(traj.coefficients, forb) == _clearance_brute(traj.coefficients, forb)
+
+
+def _max_deviation_brute(ctrl: np.ndarray, poly: np.ndarray, tol: float) -> float:
+    """The branch and bound of :func:`planners.metrics._max_deviation_kernel` with every segment at every step."""
+    nseg = max(len(poly) - 1, 1)
+    every = np.arange(nseg)
+    best, heap = 0.0, []
+    for i in range(ctrl.shape[0]):
+        fa, fb, ub = _subarc(ctrl, i, 0.0, 1.0, poly, every, nseg)
+        best = max(best, fa, fb)
+        heapq.heappush(heap, (-ub, i, 0.0, 1.0))
+    while heap:
+        neg, i, t0, t1 = heapq.heappop(heap)
+        if -neg <= best + tol:
+            break
+        tm = 0.5 * (t0 + t1)
+        if not t0 < tm < t1:
+            continue
+        for lo, hi in ((t0, tm), (tm, t1)):
+            fa, fb, ub = _subarc(ctrl, i, lo, hi, poly, every, nseg)
+            best = max(best, fa, fb)
+            if ub > best + tol:
+                heapq.heappush(heap, (-ub, i, lo, hi))
+    return best
+
+
+@pytest.mark.parametrize("k", range(0, len(PATHS), 2))
+def test_max_deviation_looks_at_the_segments_that_matter(k):
+    env, path = PATHS[k]
+    for approach in ("bezier1", "bezier2", "bezier4"):
+        traj = smooth(path, approach)
+        poly = traj.path.astype(np.float64)
+        assert _max_deviation_kernel(traj._ctrl, poly, 1e-10) == _max_deviation_brute(traj._ctrl, poly, 1e-10)
+
+
+# ------------------------------------------------------------------ compiled metrics vs numpy
+def test_pairwise_sum_is_numpys_to_the_bit():
+    rng = np.random.default_rng(11)
+    for n in [*range(0, 300), 511, 1000, 1031, 4097]:
+        a = rng.normal(size=n) * 10.0 ** rng.uniform(-6, 6, size=n)
+        assert _pairwise_sum(a) == a.sum(), n
+
+
+def _angle(u, v):
+    return np.arctan2(np.abs(u[..., 0] * v[..., 1] - u[..., 1] * v[..., 0]), np.sum(u * v, axis=-1))
+
+
+def _numpy_reference(traj: Trajectory) -> dict:
+    """The shape metrics as numpy evaluated them before the kernel (same formulas, numpy's ufuncs)."""
+    n = traj.n_pieces
+    B, C = traj.coefficients[:, 1], traj.coefficients[:, 2]
+    cc = np.sum(C * C, axis=1)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        tstar = np.where(cc > 0, np.clip(-np.sum(B * C, axis=1) / (2.0 * cc), 0.0, 1.0), 0.0)
+    kmax = np.where(traj.degrees == 1, 0.0, traj.curvature(np.arange(n), tstar))
+    turn = _angle(B, B + 2.0 * C)
+    bxc = B[:, 0] * C[:, 1] - B[:, 1] * C[:, 0]
+    turn = np.where((bxc == 0.0) & (np.sum(B * (B + 2.0 * C), axis=1) < 0.0), math.pi, turn)
+    i = np.arange(n - 1)
+    v1, v0 = traj.derivative(i, 1.0), traj.derivative(i + 1, 0.0)
+    sp1, sp0 = np.hypot(*v1.T), np.hypot(*v0.T)
+    tjump = np.where((sp1 == 0.0) | (sp0 == 0.0), np.nan, _angle(v1, v0))
+    with np.errstate(invalid="ignore", divide="ignore"):
+        ratio = np.where(sp0 > 0.0, sp1 / np.where(sp0 > 0, sp0, 1.0), np.nan)
+    k0, k1 = traj.curvature(i + 1, 0.0), traj.curvature(i, 1.0)
+    return {"length": float(sum(_lengths_reference(traj))), "max_curvature": float(kmax.max()),
+            "total_heading_change": float(turn.sum() + np.nansum(tjump)),
+            "joint_gap": np.hypot(*(traj.evaluate(i, 1.0) - traj.evaluate(i + 1, 0.0)).T),
+            "joint_tangent_jump": tjump, "joint_speed_ratio": ratio, "joint_curvature_jump": np.abs(k0 - k1),
+            "curvature_scale": np.maximum(np.abs(k0), np.abs(k1))}
+
+
+def _lengths_reference(traj: Trajectory) -> list[float]:
+    from planners.bezier import quadratic_arc_length
+
+    return [quadratic_arc_length(*p) if len(p) == 3 else float(np.hypot(*(p[1] - p[0]))) for p in traj.pieces]
+
+
+#: The documented agreement of the compiled metrics with numpy's ufuncs (docs/design.md, metrics).
+ULPS = 4
+
+
+def _ulps(a, b, scale=None) -> float:
+    a, b = np.atleast_1d(np.asarray(a, float)), np.atleast_1d(np.asarray(b, float))
+    same = (a == b) | (np.isnan(a) & np.isnan(b))
+    s = np.maximum(np.abs(a), np.abs(b)) if scale is None else np.atleast_1d(scale)
+    return float(np.max(np.where(same, 0.0, np.abs(a - b) / np.spacing(np.maximum(s, 1e-300))), initial=0.0))
+
+
+@pytest.mark.parametrize("k", range(len(PATHS)))
+def test_compiled_metrics_agree_with_numpy_within_the_documented_ulps(k):
+    env, path = PATHS[k]
+    for approach, driver in DEFAULT_SMOOTHINGS:
+        traj = smooth(path, approach, env=env, driver=driver)
+        m, ref = shape_metrics(traj), _numpy_reference(traj)
+        assert _ulps(m.length, traj.length) == 0.0
+        for name in ("length", "max_curvature", "total_heading_change"):
+            assert _ulps(getattr(m, name), ref[name]) <= ULPS, name
+        for name in ("joint_gap", "joint_tangent_jump", "joint_speed_ratio"):
+            assert _ulps(getattr(m, name), ref[name]) <= ULPS, name
+        # a difference of two curvatures: its error is that of the curvatures, not of the difference
+        assert _ulps(m.joint_curvature_jump, ref["joint_curvature_jump"], ref["curvature_scale"]) <= ULPS
+        tol = CONTINUITY_TOLERANCE
+        assert m.g1 == bool(np.all(ref["joint_gap"] <= tol) and np.all(np.nan_to_num(ref["joint_tangent_jump"], nan=np.inf) <= tol))
