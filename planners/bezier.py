@@ -573,7 +573,7 @@ class Trajectory(ValueEq):
         return s[1], s[2]
 
 
-@numba.njit(cache=True, inline="always")
+@numba.njit(cache=True)
 def _point(ctrl: np.ndarray, deg: np.ndarray, i: int, u: float) -> tuple[float, float]:
     """``P_i(u)``: Eq. 6 for a linear piece, Eq. 7 in Bernstein form for a quadratic one."""
     s = 1.0 - u
@@ -679,7 +679,7 @@ def _construct_kernel(path: np.ndarray, F: np.ndarray, counts: np.ndarray):
     """
     k = path.shape[0]
     nf = F.shape[0]
-    used = np.zeros(nf, dtype=np.bool_)
+    used = np.zeros(nf, dtype=np.int64)
     off = np.empty(k, dtype=np.int64)
     o = 0
     for s in range(k - 1):
@@ -705,8 +705,10 @@ def _construct_kernel(path: np.ndarray, F: np.ndarray, counts: np.ndarray):
             st[1, d] = path[keep[nk - 1], d]
         nst = 2
         starts = np.zeros(1, dtype=np.int64)
-        degs = np.ones(1, dtype=np.int64)
-        corners = np.full(1, -1, dtype=np.int64)
+        degs = np.zeros(1, dtype=np.int64)
+        degs[0] = 1
+        corners = np.zeros(1, dtype=np.int64)
+        corners[0] = -1
     else:
         nq = 0
         for j in range(nseg):
@@ -716,8 +718,8 @@ def _construct_kernel(path: np.ndarray, F: np.ndarray, counts: np.ndarray):
             nq += counts[s]
         # Stations in order: P0, the points of segment 0, the control point P1, ..., Pn.
         st = np.empty((nq + nseg + 1, 2))
-        is_ctrl = np.zeros(nq + nseg + 1, dtype=np.bool_)
-        wp = np.full(nq + nseg + 1, -1, dtype=np.int64)
+        is_ctrl = np.zeros(nq + nseg + 1, dtype=np.int64)
+        wp = np.zeros(nq + nseg + 1, dtype=np.int64)  # the path index of a control station
         st[0, 0], st[0, 1] = path[keep[0], 0], path[keep[0], 1]
         nst = 1
         for j in range(nseg):
@@ -725,13 +727,13 @@ def _construct_kernel(path: np.ndarray, F: np.ndarray, counts: np.ndarray):
             ax, ay = float(path[keep[j], 0]), float(path[keep[j], 1])
             bx, by = float(path[keep[j + 1], 0]), float(path[keep[j + 1], 1])
             for f in range(off[s], off[s] + counts[s]):
-                used[f] = True
+                used[f] = 1
                 st[nst, 0] = ax + F[f] * (bx - ax)
                 st[nst, 1] = ay + F[f] * (by - ay)
                 nst += 1
             st[nst, 0], st[nst, 1] = bx, by
             if j < nseg - 1:
-                is_ctrl[nst] = True
+                is_ctrl[nst] = 1
                 wp[nst] = keep[j + 1]
             nst += 1
         npc = 0
@@ -773,7 +775,7 @@ def _construct_kernel(path: np.ndarray, F: np.ndarray, counts: np.ndarray):
     for i in range(n):
         ints[i], ints[n + i], ints[2 * n + i] = starts[i], degs[i], corners[i]
     for f in range(nf):
-        ints[3 * n + f] = 1 if used[f] else 0
+        ints[3 * n + f] = used[f]
     return 0, -1, out, ints, nst, n
 
 

@@ -193,66 +193,6 @@ def _max_deviation_kernel(ctrl: np.ndarray, poly: np.ndarray, tol: float) -> flo
 
 
 @numba.njit(cache=True)
-def _block_sum(a: np.ndarray, lo: int, n: int) -> float:
-    """numpy's float64 sum of ``a[lo:lo+n]`` for ``n <= 128``: a plain loop below 8, else 8 accumulators."""
-    if n < 8:
-        res = 0.0
-        for i in range(lo, lo + n):
-            res += a[i]
-        return res
-    r = np.empty(8)
-    for j in range(8):
-        r[j] = a[lo + j]
-    i = 8
-    while i < n - (n % 8):
-        for j in range(8):
-            r[j] += a[lo + i + j]
-        i += 8
-    res = ((r[0] + r[1]) + (r[2] + r[3])) + ((r[4] + r[5]) + (r[6] + r[7]))
-    while i < n:
-        res += a[lo + i]
-        i += 1
-    return res
-
-
-@numba.njit(cache=True)
-def _pairwise_sum(a: np.ndarray) -> float:
-    """``a.sum()`` as numpy adds float64 arrays (pairwise: halves cut at a multiple of 8 down to
-    blocks of at most 128), to the bit. Iterative: numba's cache cannot hold a recursive function."""
-    n = a.shape[0]
-    if n <= 128:
-        return _block_sum(a, 0, n)
-    lo_s = np.empty(64, dtype=np.int64)
-    n_s = np.empty(64, dtype=np.int64)
-    state = np.zeros(64, dtype=np.int64)
-    vals = np.empty(64)
-    top, nv = 0, 0
-    lo_s[0], n_s[0] = 0, n
-    while top >= 0:
-        lo, m = lo_s[top], n_s[top]
-        if m <= 128:
-            vals[nv] = _block_sum(a, lo, m)
-            nv += 1
-            top -= 1
-            continue
-        m2 = m // 2
-        m2 -= m2 % 8
-        if state[top] == 0:  # the left half first
-            state[top] = 1
-            lo_s[top + 1], n_s[top + 1], state[top + 1] = lo, m2, 0
-            top += 1
-        elif state[top] == 1:  # then the right half
-            state[top] = 2
-            lo_s[top + 1], n_s[top + 1], state[top + 1] = lo + m2, m - m2, 0
-            top += 1
-        else:
-            vals[nv - 2] = vals[nv - 2] + vals[nv - 1]
-            nv -= 1
-            top -= 1
-    return vals[0]
-
-
-@numba.njit(cache=True)
 def _curvature(power: np.ndarray, i: int, t: float) -> float:
     """:meth:`Trajectory.curvature` of piece ``i`` at ``t`` (inf at a cusp, 0 for a point piece)."""
     bx, by, cx, cy = power[i, 1, 0], power[i, 1, 1], power[i, 2, 0], power[i, 2, 1]
@@ -268,11 +208,16 @@ def _curvature(power: np.ndarray, i: int, t: float) -> float:
 def _metrics_kernel(ctrl: np.ndarray, deg: np.ndarray, power: np.ndarray, poly: np.ndarray, tol: float,
                     dev_tol: float):
     """Everything :func:`shape_metrics` reports but the length, in one call:
-    ``(max_curvature, heading, joints, g1, c1, g2, c2, deviation)``, ``joints`` the rows gap,
-    tangent jump, speed ratio and curvature jump."""
+    ``(max_curvature, floats, g1, c1, g2, c2, deviation)``, ``floats`` packed as below."""
     n = power.shape[0]
+    m = max(n - 1, 0)
+    # one array back to Python, not six (each costs about a microsecond): rows gap, tangent
+    # jump, speed ratio, curvature jump (m each), then the pieces' turns (n) and the tangent
+    # jumps with nan as 0 (m), which numpy sums (pairwise, as the definitions do)
+    out = np.empty(5 * m + n)
+    turn = out[4 * m:4 * m + n]
+    tj0 = out[4 * m + n:]
     kmax = -np.inf
-    turn = np.empty(n)
     for i in range(n):
         bx, by, cx, cy = power[i, 1, 0], power[i, 1, 1], power[i, 2, 0], power[i, 2, 1]
         # Curvature 2|B×C| / |B + 2Ct|³ peaks where the speed is least.
@@ -288,10 +233,7 @@ def _metrics_kernel(ctrl: np.ndarray, deg: np.ndarray, power: np.ndarray, poly: 
             turn[i] = np.pi
         else:
             turn[i] = np.arctan2(abs(bx * ey - by * ex), dot)
-    m = max(n - 1, 0)
-    joints = np.empty((4, m))  # one array back to Python, not four (each costs about a microsecond)
-    gap, tjump, ratio, kjump = joints[0], joints[1], joints[2], joints[3]
-    tj0 = np.empty(m)  # tjump with nan as 0, for the heading sum
+    gap, tjump, ratio, kjump = out[:m], out[m:2 * m], out[2 * m:3 * m], out[3 * m:4 * m]
     g1 = c1 = g2 = c2 = True
     for i in range(m):
         j = i + 1
@@ -319,9 +261,8 @@ def _metrics_kernel(ctrl: np.ndarray, deg: np.ndarray, power: np.ndarray, poly: 
     c1 = g1 and c1
     g2 = g1 and g2
     c2 = c1 and c2
-    heading = _pairwise_sum(turn) + _pairwise_sum(tj0)
     dev = _max_deviation_kernel(ctrl, poly, dev_tol)
-    return kmax, heading, joints, g1, c1, g2, c2, dev
+    return kmax, out, g1, c1, g2, c2, dev
 
 
 def shape_metrics(traj: Trajectory) -> ShapeMetrics:
@@ -330,13 +271,16 @@ def shape_metrics(traj: Trajectory) -> ShapeMetrics:
     Computed by compiled kernels (one call); see docs/design.md for how their values relate
     to a numpy evaluation of the same formulas.
     """
-    kmax, heading, joints, g1, c1, g2, c2, dev = _metrics_kernel(
+    kmax, fl, g1, c1, g2, c2, dev = _metrics_kernel(
         traj._ctrl, traj._deg, traj._power, traj.path.astype(np.float64),  # type: ignore[attr-defined]
         CONTINUITY_TOLERANCE, DEVIATION_TOLERANCE)
-    joints.setflags(write=False)
+    fl.setflags(write=False)
+    n = traj.n_pieces
+    j = n - 1
+    heading = fl[4 * j:4 * j + n].sum() + fl[4 * j + n:].sum()  # turns + tangent jumps (nan as 0)
     m = object.__new__(ShapeMetrics)
     m.__dict__.update(length=traj.length, max_curvature=float(kmax), total_heading_change=float(heading),
-                      max_deviation=float(dev), joint_gap=joints[0], joint_tangent_jump=joints[1],
-                      joint_speed_ratio=joints[2], joint_curvature_jump=joints[3], g1=bool(g1), c1=bool(c1),
-                      g2=bool(g2), c2=bool(c2))
+                      max_deviation=float(dev), joint_gap=fl[:j], joint_tangent_jump=fl[j:2 * j],
+                      joint_speed_ratio=fl[2 * j:3 * j], joint_curvature_jump=fl[3 * j:4 * j], g1=bool(g1),
+                      c1=bool(c1), g2=bool(g2), c2=bool(c2))
     return m

@@ -170,7 +170,7 @@ def validate_rounding(env: Environment, traj: Trajectory, *, safety: bool = True
 
 
 # --------------------------------------------------------------------------- exact
-@numba.njit(cache=True, inline="always")
+@numba.njit(cache=True)
 def _f(c0: float, c1: float, c2: float, t: float) -> float:
     return c0 + t * (c1 + t * c2)
 
@@ -258,7 +258,7 @@ def _monotone_splits(bx, by, cx, cy, splits):
     return splits[:ns]
 
 
-@numba.njit(cache=True, inline="always")
+@numba.njit(cache=True)
 def _columns(x0: float, x1: float, pad: float, w: int):
     """The map columns whose strip ``[col-½-pad, col+½+pad]`` meets the x-range of ``x0``..``x1``."""
     c_lo = max(0, int(np.ceil(min(x0, x1) - 0.5 - pad)))
@@ -266,7 +266,7 @@ def _columns(x0: float, x1: float, pad: float, w: int):
     return c_lo, c_hi
 
 
-@numba.njit(cache=True, inline="always")
+@numba.njit(cache=True)
 def _column_rows(ax, ay, bx, by, cx, cy, s0, s1, col, pad, h):
     """A monotone part's visit of column ``col`` (strip padded by ``pad``).
 
@@ -290,8 +290,8 @@ def _contact_kernel(power: np.ndarray, forb: np.ndarray, sub: np.ndarray, eps: f
     h, w = forb.shape
     buf = np.empty((16, 3))
     bsub = np.empty((16, 3))
-    n = 0
-    m = 0
+    n = np.int64(0)  # not the literal 0, which would compile a second _push
+    m = np.int64(0)
     # outside the map: four closed half-planes, x ≤ lo, x ≥ hi, y ≤ lo, y ≥ hi
     out_lo = (-np.inf, w - 0.5 - eps, -np.inf, h - 0.5 - eps)
     out_hi = (-0.5 + eps, np.inf, -0.5 + eps, np.inf)
@@ -338,8 +338,16 @@ def _merge(raw: np.ndarray) -> np.ndarray:
     out = np.empty((n, 3))
     if n == 0:
         return out
-    key = raw[:, 0] * 4.0 + raw[:, 1]  # t ∈ [0, 1]: sorts by piece, then t_start
-    order = np.argsort(key)
+    # by piece, then t_start (insertion sort: few intervals, and no sort kernel to compile;
+    # intervals with equal piece and start merge the same in either order)
+    order = np.empty(n, dtype=np.int64)
+    for i in range(n):
+        k = i
+        while k > 0 and (raw[order[k - 1], 0] > raw[i, 0] or
+                         (raw[order[k - 1], 0] == raw[i, 0] and raw[order[k - 1], 1] > raw[i, 1])):
+            order[k] = order[k - 1]
+            k -= 1
+        order[k] = i
     m = 0
     for i in order:
         p, a, b = raw[i, 0], raw[i, 1], raw[i, 2]
@@ -410,16 +418,11 @@ def _exact_kernel(ctrl: np.ndarray, deg: np.ndarray, power: np.ndarray, pts: np.
     iv_s, iv_n = _merge(raw_s), _merge(raw_n)
     cs, cn = iv_s.shape[0], iv_n.shape[0]
     out = np.empty(5 * (cs + cn))
-    k = 0
-    for iv in (iv_s, iv_n):
-        for r in range(iv.shape[0]):
-            for c in range(3):
-                out[k] = iv[r, c]
-                k += 1
-    for iv in (iv_s, iv_n):
-        for r in range(iv.shape[0]):
-            out[k], out[k + 1] = _point(ctrl, deg, int(iv[r, 0]), 0.5 * (iv[r, 1] + iv[r, 2]))
-            k += 2
+    for r in range(cs + cn):
+        iv, q = (iv_s, r) if r < cs else (iv_n, r - cs)
+        out[3 * r], out[3 * r + 1], out[3 * r + 2] = iv[q, 0], iv[q, 1], iv[q, 2]
+        k = 3 * (cs + cn) + 2 * r
+        out[k], out[k + 1] = _point(ctrl, deg, int(iv[q, 0]), 0.5 * (iv[q, 1] + iv[q, 2]))
     clear_s = _clearance_kernel(power, forb) if cs == 0 else 0.0
     clear_n = _clearance_kernel(power, sub) if cn == 0 else 0.0
     return cls, out, cs, cn, clear_s, clear_n
@@ -483,7 +486,7 @@ def _cubic_roots(c3: float, c2: float, c1: float, c0: float, lo: float, hi: floa
     return n
 
 
-@numba.njit(cache=True, inline="always")
+@numba.njit(cache=True)
 def _box_dist(px: float, py: float, col: int, row: int) -> float:
     dx = abs(px - col) - 0.5
     dy = abs(py - row) - 0.5

@@ -16,14 +16,15 @@ import sys
 __all__ = ["PLAN_KERNELS", "uncached_kernels", "note_first_compilation"]
 
 #: The kernels a ``plan`` calls from Python (module, function): the search, the Bézier
-#: evaluation, both validators and the shape metrics. Their callees compile with them.
+#: construction and sampling, both validators (each judging both safety settings) and the
+#: shape metrics. Their callees compile with them.
 PLAN_KERNELS = (
     ("planners.search_kernel", "search"),
-    ("planners.bezier", "_evaluate"),
-    ("planners.validate", "_true_classes"),
-    ("planners.validate", "_contact_kernel"),
-    ("planners.validate", "_clearance_kernel"),
-    ("planners.metrics", "_max_deviation_kernel"),
+    ("planners.bezier", "_construct_kernel"),
+    ("planners.bezier", "_sample_kernel"),
+    ("planners.validate", "_rounding_classes"),
+    ("planners.validate", "_exact_kernel"),
+    ("planners.metrics", "_metrics_kernel"),
 )
 
 _noted = False

@@ -1,7 +1,7 @@
 """The work after the search, built once per path (issue #11): the same values, computed once.
 
 Oracles: a numpy reference of the shape metrics (the formulas the compiled kernel replaced,
-evaluated with numpy's own ufuncs), numpy's own float64 sum, brute-force versions of the
+evaluated with numpy's own ufuncs), brute-force versions of the
 clearance and max-deviation searches without their pruning, a per-point rounding oracle,
 and runs smoothed without any sharing.
 """
@@ -17,7 +17,7 @@ import pytest
 from planners.bezier import DEFAULT_SMOOTHINGS, Trajectory
 from planners.campaign_items import CampaignConfig, environment_for, items
 from planners.grid import BLOCKED, BUFFER, Environment
-from planners.metrics import (CONTINUITY_TOLERANCE, _max_deviation_kernel, _pairwise_sum, _subarc, shape_metrics)
+from planners.metrics import CONTINUITY_TOLERANCE, _max_deviation_kernel, _subarc, shape_metrics
 from planners.pathwork import PathWork
 from planners.run import make_run
 from planners.search import plan
@@ -208,13 +208,6 @@ def test_max_deviation_looks_at_the_segments_that_matter(k):
 
 
 # ------------------------------------------------------------------ compiled metrics vs numpy
-def test_pairwise_sum_is_numpys_to_the_bit():
-    rng = np.random.default_rng(11)
-    for n in [*range(0, 300), 511, 1000, 1031, 4097]:
-        a = rng.normal(size=n) * 10.0 ** rng.uniform(-6, 6, size=n)
-        assert _pairwise_sum(a) == a.sum(), n
-
-
 def _angle(u, v):
     return np.arctan2(np.abs(u[..., 0] * v[..., 1] - u[..., 1] * v[..., 0]), np.sum(u * v, axis=-1))
 
