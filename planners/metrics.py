@@ -167,7 +167,9 @@ def _max_deviation_kernel(ctrl: np.ndarray, poly: np.ndarray, tol: float) -> flo
     best = 0.0
     n = ctrl.shape[0]
     nseg = max(poly.shape[0] - 1, 1)
-    every = np.arange(nseg)
+    every = np.empty(nseg, dtype=np.int64)  # every segment (a loop: np.arange costs compile time)
+    for j in range(nseg):
+        every[j] = j
     near = np.empty((n, nseg), dtype=np.int64)  # per piece, the segments that matter on its sub-arcs
     nnear = np.empty(n, dtype=np.int64)
     heap = [(-np.inf, 0, 0.0, 0.0)]  # (-bound, piece, t0, t1); numba types the list by its first item
