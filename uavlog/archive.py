@@ -26,18 +26,12 @@ from collections.abc import Iterable, Iterator
 from pathlib import Path
 from typing import Any
 
-import numpy as np
 from mcap.opcode import Opcode
 from mcap.records import Channel, Chunk, ChunkIndex, Header, Message, Metadata, MetadataIndex, Schema
 from mcap.writer import CompressionType, Writer
 
-from planners.grid import Environment
-from planners.run import ApproachRecord, Run
-from planners.search_result import SearchResult
-from planners.trace import SearchTrace
-
 from . import schema as S
-from .codec import CodecError, decode, decode_array, encode, encode_array
+from .codec import CodecError, decode, encode, encode_array
 from .errors import ArchiveError, CorruptArchive, TruncatedArchive, TruncatedArchiveWarning
 from .foxglove_view import VIEW_ENCODING, is_view_topic
 from .foxglove_view import stamp as stamp_view
@@ -45,10 +39,16 @@ from .integrity import (
     RUN_COUNT, RUN_CRC, RUN_POSITION_FIELDS, ArchiveWalk, Msg, RunEnded, RunVerified, channel_format, check_channel,
     check_schema, header_format, message_run_id, open_archive, run_record_mismatch, seal, unseal, verify_open,
 )
-from .mcapfile import MAGIC, Malformed, RecordWalker, Short, chunk_records, parse_records, read_record_at, read_tail
+from .mcapfile import (
+    MAGIC, Malformed, RecordWalker, Short, chunk_records, parse_records, read_record_at, read_tail, verify_data_crc,
+)
+from .runbuild import RunBuilder as _RunBuilder
+from .runbuild import decode_messages, message_body
 from .steps import step_layout
+from .summaries import SUMMARY_FIELD, RunFacts, SummaryError, parse_summary, summary_text
 
-__all__ = ["ArchiveWriter", "RunNotFound", "read_runs", "read_run", "list_runs", "read_campaign", "write_runs"]
+__all__ = ["ArchiveWriter", "RunNotFound", "read_runs", "read_run", "list_runs", "read_campaign", "write_runs",
+           "read_run_facts"]
 
 _RUN_FIELDS = ("run_id", "env", "start", "goal", "algorithm", "weights", "risk", "search", "approaches",
                "versions", "config", "timing")
@@ -179,6 +179,7 @@ def _run_metadata(run: Any) -> dict[str, str]:
         "approaches": j([a.trajectory.label for a in run.approaches]),
         "config": j(run.config),
         "versions": j(run.versions),
+        SUMMARY_FIELD: summary_text(run),  # format 5: what report and diff read instead of the run (uavlog.summaries)
     }
 
 
@@ -422,112 +423,6 @@ def write_runs(path: str | os.PathLike, runs: Iterable[Any], *, campaign: dict[s
 MCAP_MAGIC = MAGIC
 
 
-class _RunBuilder:
-    """Collects one run's messages and rebuilds the ``Run`` when its end marker arrives."""
-
-    def __init__(self, path: str, run_id: str, run_index: int) -> None:
-        self.path = path
-        self.run_id = run_id
-        self.run_index = run_index
-        self.msgs: dict[str, list[dict[str, Any]]] = {t: [] for t in S.TOPICS}
-
-    def add(self, topic: str, body: dict[str, Any]) -> None:
-        if topic not in self.msgs:  # a flight (uavlog.flight_campaign reads those)
-            raise self._fail(f"a {topic} message: this run is a flight into unknown terrain, not a plan run "
-                             "(read it with uavlog.flight_campaign.read_flight_runs)")
-        self.msgs[topic].append(body)
-
-    def describe(self) -> str:
-        have = [f"{len(v)} {t}" for t, v in self.msgs.items() if v]
-        return ", ".join(have) if have else "nothing"
-
-    def _fail(self, what: str) -> ArchiveError:
-        return ArchiveError(f"{self.path}: run {self.run_id} (index {self.run_index}): {what}")
-
-    def _one(self, topic: str) -> dict[str, Any]:
-        m = self.msgs[topic]
-        if len(m) != 1:
-            raise self._fail(f"expected one {topic} message, found {len(m)}")
-        return m[0]
-
-    def build(self) -> Any:
-        try:
-            return self._build()
-        except CodecError as exc:
-            raise self._fail(str(exc)) from None
-        except ArchiveError:
-            raise
-        except Exception as exc:  # a record class refused the decoded values
-            raise self._fail(f"cannot rebuild the run: {type(exc).__name__}: {exc}") from None
-
-    def _build(self) -> Any:
-        end = self._one(S.TOPIC_END)
-        counts = end.get("counts", {})
-        for topic in S.TOPICS:
-            if topic == S.TOPIC_END:
-                continue
-            if len(self.msgs[topic]) != counts.get(topic, 0):
-                raise self._fail(f"end marker lists {counts.get(topic, 0)} {topic} message(s), found {len(self.msgs[topic])}")
-        cfg = self._one(S.TOPIC_CONFIG)
-        env_b = self._one(S.TOPIC_ENVIRONMENT)
-        sr_b = self._one(S.TOPIC_SEARCH_RESULT)
-        tim = self._one(S.TOPIC_TIMING)
-
-        env = Environment(**{k: decode(v) for k, v in env_b.items() if k != "run_id"})
-        trace = None
-        if sr_b.get("has_trace"):
-            parts = sorted(self.msgs[S.TOPIC_SEARCH_TRACE], key=lambda m: m["part"])
-            if not parts:
-                raise self._fail("the search result has a trace but no /search/trace message arrived")
-            expect = 0
-            cols: dict[str, list[Any]] = {}
-            for i, p in enumerate(parts):
-                if p["part"] != i or p["first_event"] != expect:
-                    raise self._fail(f"trace part {p['part']} starts at event {p['first_event']}, expected part {i} at {expect}")
-                expect += p["n_events"]
-                for name, arr in p["columns"].items():
-                    cols.setdefault(name, []).append(decode_array(arr))
-            merged = {}
-            for k, v in cols.items():
-                m = v[0] if len(v) == 1 else np.concatenate(v)
-                m.setflags(write=False)
-                merged[k] = m
-            trace = SearchTrace(**merged)
-        sr_fields = {k: decode(v) for k, v in sr_b.items() if k not in ("run_id", "has_trace")}
-        search = SearchResult(**sr_fields, runtime_s=decode(tim["search_runtime_s"]), trace=trace)
-
-        names = cfg["approaches"]
-        trajs = {m["index"]: m for m in self.msgs[S.TOPIC_TRAJECTORY]}
-        mets = {m["index"]: m for m in self.msgs[S.TOPIC_METRICS]}
-        verdicts: dict[int, dict[tuple[str, bool], Any]] = {}
-        for m in self.msgs[S.TOPIC_VERDICT]:
-            verdicts.setdefault(m["index"], {})[(m["validator"], m["safety"])] = decode(m["verdict"])
-        approaches = []
-        for i, name in enumerate(names):
-            if i not in trajs or i not in mets:
-                raise self._fail(f"approach {i} ({name}) lacks its trajectory or metrics")
-            t = trajs[i]
-            extra = {k: decode(v) for k, v in t.get("extra", {}).items()}
-            approaches.append(ApproachRecord(decode(t["trajectory"]), decode(mets[i]["metrics"]),
-                                             verdicts.get(i, {}), **extra))
-        extra = {k: decode(v) for k, v in cfg.get("extra", {}).items()}
-        return Run(
-            run_id=cfg["run_id"],
-            env=env,
-            start=decode(cfg["start"]),
-            goal=decode(cfg["goal"]),
-            algorithm=cfg["algorithm"],
-            weights=decode(cfg["weights"]),
-            risk=cfg["risk"],
-            search=search,
-            approaches=tuple(approaches),
-            versions=decode(cfg["versions"]),
-            config=decode(cfg["config"]),
-            timing=decode(tim["timing"]),
-            **extra,
-        )
-
-
 def _scan(path: str, *, on_truncated: str, only: str | None = None, ids_only: bool = False,
           encoded: bool = False, preverify: bool = True) -> Iterator[Any]:
     """Stream the archive in file order, yielding each whole run (or only its id).
@@ -612,15 +507,7 @@ def _scan(path: str, *, on_truncated: str, only: str | None = None, ids_only: bo
 
 def _body(path: str, ev: Msg) -> dict[str, Any]:
     """A message's JSON object (ArchiveError naming the run and chunk if it is not one)."""
-    try:
-        body = json.loads(ev.data)
-    except (UnicodeDecodeError, json.JSONDecodeError) as exc:
-        raise ArchiveError(f"{path}: run {ev.run_id}: corrupt {ev.topic} message (chunk at byte {ev.offset}): "
-                           f"{exc}") from None
-    if not isinstance(body, dict):
-        raise ArchiveError(f"{path}: run {ev.run_id}: a {ev.topic} message that is not a JSON object "
-                           f"(chunk at byte {ev.offset})")
-    return body
+    return message_body(path, ev.run_id, ev.topic, ev.offset, ev.data)
 
 
 def _summarise(summ: dict[str, Any], topic: str, body: dict[str, Any]) -> None:
@@ -740,6 +627,45 @@ def list_runs(path: str | os.PathLike, *, on_truncated: str = "raise") -> list[s
     if summary is not None:
         return [fields["run_id"] for _, fields in summary.runs]
     return list(_scan(path, on_truncated=on_truncated, ids_only=True, preverify=False))
+
+
+def read_run_facts(path: str | os.PathLike) -> list[RunFacts] | None:
+    """Every run's :class:`uavlog.summaries.RunFacts` from its ``run`` record's summary (format 5), in order.
+
+    ``None`` when the archive cannot be answered this way: a truncated archive (no summary
+    section), one of format 1-4, or any run without a summary; the caller then reads the
+    runs (:func:`read_runs`, the slow path). Before answering, the data-section CRC is
+    checked over every byte (no decompression) and every ``run`` record's seal, so a
+    damaged archive is refused here as :func:`read_runs` refuses it (:class:`CorruptArchive`).
+    """
+    path = os.fspath(path)
+    summary = _summary(path)
+    if summary is None or (summary.version or 0) < 5:
+        return None
+    if any(SUMMARY_FIELD not in fields for _, fields in summary.runs):
+        return None
+    f, size = open_archive(path)
+    with f:
+        tail = read_tail(f, size, path)
+        if tail is None or not verify_data_crc(f, tail, path):
+            return None
+    out = []
+    for offset, fields in summary.runs:
+        try:
+            out.append(parse_summary(fields["run_id"], fields[SUMMARY_FIELD]))
+        except SummaryError as exc:
+            raise CorruptArchive(path, f"its `run` record's summary is not readable: {exc}", offset=offset,
+                                 kind="run", run_id=fields["run_id"], run_index=int(fields["run_index"])) from None
+    return out
+
+
+def with_summary(enc: EncodedRun, path: str = "") -> EncodedRun:
+    """``enc`` with a summary in its ``run`` record: as read, or (a run of a format-1-4 archive, say
+    one a resumed campaign copies) made from its messages, decoded."""
+    if SUMMARY_FIELD in enc.metadata or not any(t == S.TOPIC_CONFIG for t, _, _ in enc.messages):
+        return enc  # summarised already, or not a plan run (a flight has none)
+    run = decode_messages(path, enc.run_id, 0, [(t, data) for t, _, data in enc.messages])
+    return dataclasses.replace(enc, metadata={**enc.metadata, SUMMARY_FIELD: summary_text(run)})
 
 
 def read_run(path: str | os.PathLike, run_id: str, *, on_truncated: str = "raise") -> Any:
