@@ -96,7 +96,8 @@ def test_reproducing_one_run_alone_gives_the_archived_record(small_archive):
 
 
 def test_sigkill_then_resume_equals_uninterrupted(tmp_path):
-    args = ["--seed", "5", "--sizes", "20,24", "--envs", "25", "--workers", "2", "--no-report"]
+    # enough runs that the kill lands mid-campaign: a run after the search takes about a millisecond
+    args = ["--seed", "5", "--sizes", "20,24", "--envs", "150", "--workers", "2", "--no-report"]
     ref = tmp_path / "ref.mcap"
     env = {**os.environ, "PYTHONPATH": str(ROOT)}
     subprocess.run([sys.executable, "-m", "tools.cli", "campaign", *args, "--out", str(ref)], check=True,
@@ -123,7 +124,7 @@ def test_sigkill_then_resume_equals_uninterrupted(tmp_path):
             proc.kill()
     with pytest.warns(UserWarning):
         got = list_runs(part, on_truncated="warn")
-    assert 10 <= len(got) < 50, len(got)
+    assert 10 <= len(got) < 300, len(got)
     r = subprocess.run([sys.executable, "-m", "tools.cli", "campaign", *args, "--out", str(part), "--resume"],
                        capture_output=True, text=True, env=env, timeout=300)
     assert r.returncode == 0, r.stderr
