@@ -84,13 +84,16 @@ def _angle(u: np.ndarray, v: np.ndarray) -> np.ndarray:
 
 @numba.njit(cache=True)
 def _hull_bound(ax: float, ay: float, mx: float, my: float, bx: float, by: float,
-                poly: np.ndarray) -> tuple[float, float, float]:
+                poly: np.ndarray, segs: np.ndarray, ns: int) -> tuple[float, float, float]:
     """For the triangle ``(a, m, b)``: ``f(a)``, ``f(b)`` and ``min_j max_v d_j(v)`` over its
     vertices ``v``, where ``d_j`` is the distance to segment ``j`` of ``poly`` and
-    ``f = min_j d_j`` the distance to the polyline."""
+    ``f = min_j d_j`` the distance to the polyline; ``j`` runs over ``segs[:ns]``, which must
+    hold every segment that can attain one of the three minima (all of them, or
+    :func:`_near_segments`)."""
     k = poly.shape[0]
     fa = fb = ub = np.inf
-    for j in range(max(k - 1, 1)):
+    for q in range(ns):
+        j = segs[q]
         sx, sy = poly[j, 0], poly[j, 1]
         ex, ey = poly[min(j + 1, k - 1), 0] - sx, poly[min(j + 1, k - 1), 1] - sy
         L2 = ex * ex + ey * ey
@@ -122,12 +125,39 @@ def _blossom(ctrl: np.ndarray, i: int, u: float, v: float) -> tuple[float, float
 
 
 @numba.njit(cache=True)
-def _subarc(ctrl: np.ndarray, i: int, t0: float, t1: float, poly: np.ndarray) -> tuple[float, float, float]:
+def _subarc(ctrl: np.ndarray, i: int, t0: float, t1: float, poly: np.ndarray, segs: np.ndarray,
+            ns: int) -> tuple[float, float, float]:
     """:func:`_hull_bound` of the control triangle of piece ``i`` on ``[t0, t1]``."""
     ax, ay = _blossom(ctrl, i, t0, t0)
     mx, my = _blossom(ctrl, i, t0, t1)
     bx, by = _blossom(ctrl, i, t1, t1)
-    return _hull_bound(ax, ay, mx, my, bx, by, poly)
+    return _hull_bound(ax, ay, mx, my, bx, by, poly, segs, ns)
+
+
+@numba.njit(cache=True)
+def _near_segments(ctrl: np.ndarray, i: int, poly: np.ndarray, ub: float, out: np.ndarray) -> int:
+    """The segments of ``poly`` that can attain a minimum of :func:`_hull_bound` on a sub-arc of
+    piece ``i`` (written to ``out``; their count returned), given ``ub``, that bound on the
+    whole piece: a sub-arc's control triangle lies in the piece's, so its three minima are at
+    most ``ub``, and a segment farther than ``ub`` from the piece's bounding box attains none
+    (with a margin for rounding, so the minima are the same to the bit)."""
+    x_lo = min(ctrl[i, 0, 0], min(ctrl[i, 1, 0], ctrl[i, 2, 0]))
+    x_hi = max(ctrl[i, 0, 0], max(ctrl[i, 1, 0], ctrl[i, 2, 0]))
+    y_lo = min(ctrl[i, 0, 1], min(ctrl[i, 1, 1], ctrl[i, 2, 1]))
+    y_hi = max(ctrl[i, 0, 1], max(ctrl[i, 1, 1], ctrl[i, 2, 1]))
+    slack = 1e-12 * (1.0 + max(max(abs(x_lo), abs(x_hi)), max(abs(y_lo), abs(y_hi))))
+    lim = ub * (1.0 + 1e-9)
+    k = poly.shape[0]
+    m = 0
+    for j in range(max(k - 1, 1)):
+        e = min(j + 1, k - 1)
+        gx = max(0.0, max(min(poly[j, 0], poly[e, 0]) - x_hi, x_lo - max(poly[j, 0], poly[e, 0])))
+        gy = max(0.0, max(min(poly[j, 1], poly[e, 1]) - y_hi, y_lo - max(poly[j, 1], poly[e, 1])))
+        gx, gy = max(0.0, gx - slack), max(0.0, gy - slack)
+        if not gx * gx + gy * gy > lim * lim:
+            out[m] = j
+            m += 1
+    return m
 
 
 @numba.njit(cache=True)
@@ -135,12 +165,20 @@ def _max_deviation_kernel(ctrl: np.ndarray, poly: np.ndarray, tol: float) -> flo
     """``max_t dist(P(t), poly)`` over all pieces, attained and at most ``tol`` below the
     true maximum (best-first branch and bound, see :attr:`ShapeMetrics.max_deviation`)."""
     best = 0.0
+    n = ctrl.shape[0]
+    nseg = max(poly.shape[0] - 1, 1)
+    every = np.empty(nseg, dtype=np.int64)  # every segment (a loop: np.arange costs compile time)
+    for j in range(nseg):
+        every[j] = j
+    near = np.empty((n, nseg), dtype=np.int64)  # per piece, the segments that matter on its sub-arcs
+    nnear = np.empty(n, dtype=np.int64)
     heap = [(-np.inf, 0, 0.0, 0.0)]  # (-bound, piece, t0, t1); numba types the list by its first item
     heap.pop()
-    for i in range(ctrl.shape[0]):
-        fa, fb, ub = _subarc(ctrl, i, 0.0, 1.0, poly)
+    for i in range(n):
+        fa, fb, ub = _subarc(ctrl, i, 0.0, 1.0, poly, every, nseg)
         best = max(best, fa, fb)
         heapq.heappush(heap, (-ub, i, 0.0, 1.0))
+        nnear[i] = _near_segments(ctrl, i, poly, ub, near[i])
     while heap:
         neg, i, t0, t1 = heapq.heappop(heap)
         if -neg <= best + tol:
@@ -149,71 +187,102 @@ def _max_deviation_kernel(ctrl: np.ndarray, poly: np.ndarray, tol: float) -> flo
         if not t0 < tm < t1:
             continue  # t0, t1 adjacent floats: the sub-arc is a point up to rounding, its f counted
         for lo, hi in ((t0, tm), (tm, t1)):
-            fa, fb, ub = _subarc(ctrl, i, lo, hi, poly)
+            fa, fb, ub = _subarc(ctrl, i, lo, hi, poly, near[i], nnear[i])
             best = max(best, fa, fb)
             if ub > best + tol:
                 heapq.heappush(heap, (-ub, i, lo, hi))
     return best
 
 
-def _max_deviation(traj: Trajectory) -> float:
-    """Largest distance from the curve to the path polyline, to :data:`DEVIATION_TOLERANCE`."""
-    ctrl = traj._ctrl  # type: ignore[attr-defined]
-    return float(_max_deviation_kernel(ctrl, traj.path.astype(np.float64), DEVIATION_TOLERANCE))
+@numba.njit(cache=True)
+def _curvature(power: np.ndarray, i: int, t: float) -> float:
+    """:meth:`Trajectory.curvature` of piece ``i`` at ``t`` (inf at a cusp, 0 for a point piece)."""
+    bx, by, cx, cy = power[i, 1, 0], power[i, 1, 1], power[i, 2, 0], power[i, 2, 1]
+    d1x, d1y = bx + 2.0 * t * cx, by + 2.0 * t * cy
+    d2x, d2y = 2.0 * cx + 0.0 * t, 2.0 * cy + 0.0 * t
+    speed = np.hypot(d1x, d1y)
+    if speed == 0.0:
+        return np.inf if (d2x != 0.0 or d2y != 0.0) else 0.0
+    return abs(d1x * d2y - d1y * d2x) / speed ** 3.0
+
+
+@numba.njit(cache=True)
+def _metrics_kernel(ctrl: np.ndarray, deg: np.ndarray, power: np.ndarray, poly: np.ndarray, tol: float,
+                    dev_tol: float):
+    """Everything :func:`shape_metrics` reports but the length, in one call:
+    ``(max_curvature, floats, g1, c1, g2, c2, deviation)``, ``floats`` packed as below."""
+    n = power.shape[0]
+    m = max(n - 1, 0)
+    # one array back to Python, not six (each costs about a microsecond): rows gap, tangent
+    # jump, speed ratio, curvature jump (m each), then the pieces' turns (n) and the tangent
+    # jumps with nan as 0 (m), which numpy sums (pairwise, as the definitions do)
+    out = np.empty(5 * m + n)
+    turn = out[4 * m:4 * m + n]
+    tj0 = out[4 * m + n:]
+    kmax = -np.inf
+    for i in range(n):
+        bx, by, cx, cy = power[i, 1, 0], power[i, 1, 1], power[i, 2, 0], power[i, 2, 1]
+        # Curvature 2|B×C| / |B + 2Ct|³ peaks where the speed is least.
+        cc = cx * cx + cy * cy
+        tstar = min(max(-(bx * cx + by * cy) / (2.0 * cc), 0.0), 1.0) if cc > 0 else 0.0
+        k = 0.0 if deg[i] == 1 else _curvature(power, i, tstar)
+        kmax = max(kmax, k)
+        # The hodograph B + 2Ct is a straight segment: the tangent turns monotonically from
+        # B to B + 2C, by π exactly when that segment passes through the origin (a cusp).
+        ex, ey = bx + 2.0 * cx, by + 2.0 * cy
+        dot = bx * ex + by * ey
+        if bx * cy - by * cx == 0.0 and dot < 0.0:
+            turn[i] = np.pi
+        else:
+            turn[i] = np.arctan2(abs(bx * ey - by * ex), dot)
+    gap, tjump, ratio, kjump = out[:m], out[m:2 * m], out[2 * m:3 * m], out[3 * m:4 * m]
+    g1 = c1 = g2 = c2 = True
+    for i in range(m):
+        j = i + 1
+        gap[i] = np.hypot(ctrl[i, 2, 0] - ctrl[j, 0, 0], ctrl[i, 2, 1] - ctrl[j, 0, 1])
+        v1x, v1y = power[i, 1, 0] + 2.0 * 1.0 * power[i, 2, 0], power[i, 1, 1] + 2.0 * 1.0 * power[i, 2, 1]
+        v0x, v0y = power[j, 1, 0] + 2.0 * 0.0 * power[j, 2, 0], power[j, 1, 1] + 2.0 * 0.0 * power[j, 2, 1]
+        sp1, sp0 = np.hypot(v1x, v1y), np.hypot(v0x, v0y)
+        if sp1 == 0.0 or sp0 == 0.0:
+            tjump[i] = np.nan
+            tj0[i] = 0.0
+        else:
+            tjump[i] = tj0[i] = np.arctan2(abs(v1x * v0y - v1y * v0x), v1x * v0x + v1y * v0y)
+        ratio[i] = sp1 / sp0 if sp0 > 0.0 else np.nan
+        kjump[i] = abs(_curvature(power, j, 0.0) - _curvature(power, i, 1.0))
+        acc = np.hypot((2.0 * power[j, 2, 0] + 0.0) - (2.0 * power[i, 2, 0] + 0.0),
+                       (2.0 * power[j, 2, 1] + 0.0) - (2.0 * power[i, 2, 1] + 0.0))
+        if not (gap[i] <= tol and tjump[i] <= tol):
+            g1 = False
+        if not abs(ratio[i] - 1.0) <= tol:
+            c1 = False
+        if not kjump[i] <= tol:
+            g2 = False
+        if not acc <= tol:
+            c2 = False
+    c1 = g1 and c1
+    g2 = g1 and g2
+    c2 = c1 and c2
+    dev = _max_deviation_kernel(ctrl, poly, dev_tol)
+    return kmax, out, g1, c1, g2, c2, dev
 
 
 def shape_metrics(traj: Trajectory) -> ShapeMetrics:
-    """Length, curvature, heading change, deviation from the path and joint continuity of ``traj``."""
+    """Length, curvature, heading change, deviation from the path and joint continuity of ``traj``.
+
+    Computed by compiled kernels (one call); see docs/design.md for how their values relate
+    to a numpy evaluation of the same formulas.
+    """
+    kmax, fl, g1, c1, g2, c2, dev = _metrics_kernel(
+        traj._ctrl, traj._deg, traj._power, traj.path.astype(np.float64),  # type: ignore[attr-defined]
+        CONTINUITY_TOLERANCE, DEVIATION_TOLERANCE)
+    fl.setflags(write=False)
     n = traj.n_pieces
-    coef = traj.coefficients
-    B, C = coef[:, 1], coef[:, 2]
-    # Curvature 2|B×C| / |B + 2Ct|³ peaks where the speed is least.
-    cc = np.sum(C * C, axis=1)
-    with np.errstate(invalid="ignore", divide="ignore"):
-        tstar = np.where(cc > 0, np.clip(-np.sum(B * C, axis=1) / (2.0 * cc), 0.0, 1.0), 0.0)
-    kmax = traj.curvature(np.arange(n), tstar)
-    kmax = np.where(traj.degrees == 1, 0.0, kmax)
-    # The hodograph B + 2Ct is a straight segment: the tangent turns monotonically from
-    # B to B + 2C, by π exactly when that segment passes through the origin (a cusp).
-    d0, d1 = B, B + 2.0 * C
-    turn = _angle(d0, d1)
-    bxc = B[:, 0] * C[:, 1] - B[:, 1] * C[:, 0]
-    cusp = (bxc == 0.0) & (np.sum(d0 * d1, axis=1) < 0.0)
-    turn = np.where(cusp, math.pi, turn)
-    if n > 1:
-        i = np.arange(n - 1)
-        e = traj.evaluate(i, 1.0)
-        s = traj.evaluate(i + 1, 0.0)
-        gap = np.hypot(*(e - s).T)
-        v1 = traj.derivative(i, 1.0)
-        v0 = traj.derivative(i + 1, 0.0)
-        sp1, sp0 = np.hypot(*v1.T), np.hypot(*v0.T)
-        zero = (sp1 == 0.0) | (sp0 == 0.0)
-        tjump = np.where(zero, np.nan, _angle(v1, v0))
-        with np.errstate(invalid="ignore", divide="ignore"):
-            ratio = np.where(sp0 > 0.0, sp1 / np.where(sp0 > 0, sp0, 1.0), np.nan)
-        kjump = np.abs(traj.curvature(i + 1, 0.0) - traj.curvature(i, 1.0))
-        acc_jump = np.hypot(*(traj.derivative(i + 1, 0.0, 2) - traj.derivative(i, 1.0, 2)).T)
-    else:
-        gap = tjump = ratio = kjump = acc_jump = np.zeros(0)
-    tol = CONTINUITY_TOLERANCE
-    g1 = bool(np.all(gap <= tol) and np.all(np.nan_to_num(tjump, nan=np.inf) <= tol))
-    c1 = bool(g1 and np.all(np.abs(np.nan_to_num(ratio, nan=np.inf) - 1.0) <= tol))
-    g2 = bool(g1 and np.all(np.nan_to_num(kjump, nan=np.inf) <= tol))
-    c2 = bool(c1 and np.all(acc_jump <= tol))
-    heading = float(turn.sum() + np.nansum(tjump))
-    dev = _max_deviation(traj)
-    return ShapeMetrics(
-        length=traj.length,
-        max_curvature=float(kmax.max()),
-        total_heading_change=heading,
-        max_deviation=dev,
-        joint_gap=readonly(gap, np.float64),
-        joint_tangent_jump=readonly(tjump, np.float64),
-        joint_speed_ratio=readonly(ratio, np.float64),
-        joint_curvature_jump=readonly(kjump, np.float64),
-        g1=g1,
-        c1=c1,
-        g2=g2,
-        c2=c2,
-    )
+    j = n - 1
+    heading = fl[4 * j:4 * j + n].sum() + fl[4 * j + n:].sum()  # turns + tangent jumps (nan as 0)
+    m = object.__new__(ShapeMetrics)
+    m.__dict__.update(length=traj.length, max_curvature=float(kmax), total_heading_change=float(heading),
+                      max_deviation=float(dev), joint_gap=fl[:j], joint_tangent_jump=fl[j:2 * j],
+                      joint_speed_ratio=fl[2 * j:3 * j], joint_curvature_jump=fl[3 * j:4 * j], g1=bool(g1),
+                      c1=bool(c1), g2=bool(g2), c2=bool(c2))
+    return m

@@ -19,7 +19,8 @@ from .metrics import ShapeMetrics, shape_metrics
 from .search import plan
 from .search_result import SearchResult
 from .smoothing import smooth
-from .validate import ExactValidator, Verdict, validate_rounding
+from .pathwork import PathWork
+from .validate import ExactValidator, Verdict
 
 __all__ = ["ApproachRecord", "Run", "make_run", "warm_approaches", "unplannable_run", "package_versions", "run_id_for", "VERDICT_KEYS"]
 
@@ -127,10 +128,10 @@ def make_run(
     records = []
     if res.found:
         t = clock()
-        exact = ExactValidator(env)
+        work = PathWork(env, res.path, ExactValidator(env))  # shared by every approach: see planners.pathwork
         timing["exact_s"] += clock() - t
         for name, driver in pairs:
-            records.append(_approach(env, exact, res.path, name, driver, timing))
+            records.append(_approach(work, res.path, name, driver, timing))
     timing["total_s"] = clock() - t0
     rid = run_id or run_id_for(env, start, goal, algorithm, weights, risk)
     return Run(
@@ -149,24 +150,27 @@ def make_run(
     )
 
 
-def _approach(env: Environment, exact: ExactValidator, path: np.ndarray, name: str, driver: str | None,
+def _approach(work: PathWork, path: np.ndarray, name: str, driver: str | None,
               timing: dict[str, float]) -> ApproachRecord:
-    """Smooth ``path`` with one approach, validate it four ways and measure it; adds the seconds to ``timing``."""
+    """Smooth ``path`` with one approach, validate it four ways and measure it; adds the seconds to ``timing``.
+
+    ``work`` is the run's :class:`~planners.pathwork.PathWork`: what two approaches share is
+    built once and charged to the phase that asks for it first.
+    """
     clock = time.perf_counter
     t = clock()
-    traj = smooth(path, name, env=env, exact=exact, driver=driver)
+    traj = smooth(path, name, env=work.env, driver=driver, work=work)
     timing["smooth_s"] += clock() - t
-    verdicts = {}
-    for validator, safety in VERDICT_KEYS:
-        t = clock()
-        if validator == "rounding":
-            verdicts[(validator, safety)] = validate_rounding(env, traj, safety=safety)
-            timing["rounding_s"] += clock() - t
-        else:
-            verdicts[(validator, safety)] = exact.validate(traj, safety=safety)
-            timing["exact_s"] += clock() - t
     t = clock()
-    metrics = shape_metrics(traj)
+    rounding = work.rounding(traj)
+    t1 = clock()
+    exact = work.exact_verdicts(traj)
+    timing["exact_s"] += clock() - t1
+    timing["rounding_s"] += t1 - t
+    both = {"rounding": rounding, "exact": exact}
+    verdicts = {(v, safety): both[v][0 if safety else 1] for v, safety in VERDICT_KEYS}
+    t = clock()
+    metrics = work.metrics(traj)
     timing["metrics_s"] += clock() - t
     return ApproachRecord(traj, metrics, verdicts)
 
@@ -180,11 +184,11 @@ def warm_approaches() -> None:
     in a child process while the parent compiles the search, on a first run.
     """
     env = Environment(np.zeros((4, 4), dtype=np.int16), buffer=0)
-    exact = ExactValidator(env)
     path = np.array([[0, 0], [3, 0], [3, 3]], dtype=np.int64)
+    work = PathWork(env, path, ExactValidator(env))
     timing = dict.fromkeys(("smooth_s", "rounding_s", "exact_s", "metrics_s"), 0.0)
     for name, driver in DEFAULT_SMOOTHINGS:
-        _approach(env, exact, path, name, driver, timing)
+        _approach(work, path, name, driver, timing)
 
 
 def unplannable_run(env: Environment, *, algorithm: str, weights, risk: str, run_id: str,

@@ -40,7 +40,7 @@ import numpy as np
 import shapely
 
 from .arrays import ValueEq, readonly
-from .bezier import Trajectory
+from .bezier import Trajectory, _point
 from .grid import BLOCKED, BUFFER, CLASS_NAMES, Environment
 
 __all__ = [
@@ -65,6 +65,7 @@ CONTACT_TOLERANCE = 1e-9
 #: Chord error bound of the flattening used by the shapely cross-check of the clearance (cells).
 CLEARANCE_TOLERANCE = 1e-4
 
+_NAN = float("nan")
 _EMPTY2 = np.zeros((0, 2), dtype=np.float64)
 _EMPTY3 = np.zeros((0, 3), dtype=np.float64)
 for _a in (_EMPTY2, _EMPTY3):
@@ -112,6 +113,15 @@ class Verdict(ValueEq):
             self, "contact_intervals", readonly(np.asarray(self.contact_intervals, dtype=np.float64).reshape(-1, 3))
         )
 
+    @classmethod
+    def _of(cls, validator: str, safety: bool, ok: bool, points: np.ndarray, point_classes: np.ndarray,
+            clearance: float, contacts: np.ndarray, contact_intervals: np.ndarray) -> "Verdict":
+        """A verdict from kernel output, trusted: read-only arrays of the right dtypes and shapes."""
+        self = object.__new__(cls)
+        self.__dict__.update(validator=validator, safety=safety, ok=ok, points=points, point_classes=point_classes,
+                             clearance=clearance, contacts=contacts, contact_intervals=contact_intervals)
+        return self
+
     @property
     def failing(self) -> np.ndarray:
         """int64 indices of the sample points whose class is not ``ok``."""
@@ -119,17 +129,33 @@ class Verdict(ValueEq):
 
 
 # ------------------------------------------------------------------------ rounding
-def _point_class_table(safety: bool) -> np.ndarray:
-    """Point class of each grid class (indexed by grid class, :data:`planners.grid.CLASS_NAMES`)."""
-    t = np.full(len(CLASS_NAMES), OK, dtype=np.uint8)
-    t[BLOCKED] = BLOCKED_HIT
-    if safety:
-        t[BUFFER] = BUFFER_HIT
-    t.setflags(write=False)
-    return t
+@numba.njit(cache=True)
+def _rounding_classes(pts: np.ndarray, classes: np.ndarray):
+    """Class of each sample's rounded cell (half to even), row 0 with the safety feature, row 1
+    without, and the number of samples each fails."""
+    h, w = classes.shape
+    out = np.zeros((2, pts.shape[0]), dtype=np.uint8)  # rows: with, without the safety feature
+    bad_with = bad_without = 0
+    for i in range(pts.shape[0]):
+        x, y = int(np.rint(pts[i, 0])), int(np.rint(pts[i, 1]))
+        if x < 0 or x >= w or y < 0 or y >= h:
+            out[0, i] = out[1, i] = OUTSIDE
+        elif classes[y, x] == BLOCKED:
+            out[0, i] = out[1, i] = BLOCKED_HIT
+        elif classes[y, x] == BUFFER:
+            out[0, i] = BUFFER_HIT
+        bad_with += out[0, i] != OK
+        bad_without += out[1, i] != OK
+    return out, bad_with, bad_without
 
 
-_LUT = {safety: _point_class_table(safety) for safety in (True, False)}
+def rounding_verdicts(env: Environment, traj: Trajectory) -> tuple[Verdict, Verdict]:
+    """:func:`validate_rounding` with and without the safety feature, in one pass: (with, without)."""
+    pts = traj.sample()
+    cls, bad_with, bad_without = _rounding_classes(pts, env.classes)
+    cls.setflags(write=False)
+    return (Verdict._of("rounding", True, bad_with == 0, pts, cls[0], _NAN, _EMPTY2, _EMPTY3),
+            Verdict._of("rounding", False, bad_without == 0, pts, cls[1], _NAN, _EMPTY2, _EMPTY3))
 
 
 def validate_rounding(env: Environment, traj: Trajectory, *, safety: bool = True) -> Verdict:
@@ -140,17 +166,11 @@ def validate_rounding(env: Environment, traj: Trajectory, *, safety: bool = True
     buffer cell when ``safety`` (``ok`` without it), else ``ok``. The trajectory passes
     iff every sample is ``ok``. ``clearance`` is nan; there are no contacts.
     """
-    pts = traj.sample()
-    r = np.rint(pts).astype(np.int64)
-    x, y = r[:, 0], r[:, 1]
-    inside = (x >= 0) & (x < env.width) & (y >= 0) & (y < env.height)
-    cls = _LUT[bool(safety)][env.classes[np.clip(y, 0, env.height - 1), np.clip(x, 0, env.width - 1)]]
-    cls[~inside] = OUTSIDE
-    return Verdict("rounding", bool(safety), not bool(cls.any()), pts, cls, float("nan"), _EMPTY2, _EMPTY3)
+    return rounding_verdicts(env, traj)[0 if safety else 1]
 
 
 # --------------------------------------------------------------------------- exact
-@numba.njit(cache=True, inline="always")
+@numba.njit(cache=True)
 def _f(c0: float, c1: float, c2: float, t: float) -> float:
     return c0 + t * (c1 + t * c2)
 
@@ -219,7 +239,7 @@ def _monotone_splits(bx, by, cx, cy, splits):
     """Sorted ``t`` in [0, 1] splitting a quadratic ``a + b t + c t²`` where x' or y' is zero.
 
     On each part both coordinates are monotone, so its bounding box is that of its ends.
-    ``splits`` is a 4-slot scratch array, sorted in place; the result is a view of it.
+    ``splits`` is a 4-slot scratch array; the result is a view of it.
     """
     ns = 0
     splits[ns] = 0.0
@@ -236,17 +256,12 @@ def _monotone_splits(bx, by, cx, cy, splits):
             ns += 1
     splits[ns] = 1.0
     ns += 1
-    for i in range(1, ns):  # insertion sort of <= 4 values: np.sort would compile a quicksort
-        v = splits[i]
-        j = i - 1
-        while j >= 0 and splits[j] > v:
-            splits[j + 1] = splits[j]
-            j -= 1
-        splits[j + 1] = v
+    if ns == 4 and splits[2] < splits[1]:  # only the two inner values can be out of order
+        splits[1], splits[2] = splits[2], splits[1]
     return splits[:ns]
 
 
-@numba.njit(cache=True, inline="always")
+@numba.njit(cache=True)
 def _columns(x0: float, x1: float, pad: float, w: int):
     """The map columns whose strip ``[col-½-pad, col+½+pad]`` meets the x-range of ``x0``..``x1``."""
     c_lo = max(0, int(np.ceil(min(x0, x1) - 0.5 - pad)))
@@ -254,7 +269,7 @@ def _columns(x0: float, x1: float, pad: float, w: int):
     return c_lo, c_hi
 
 
-@numba.njit(cache=True, inline="always")
+@numba.njit(cache=True)
 def _column_rows(ax, ay, bx, by, cx, cy, s0, s1, col, pad, h):
     """A monotone part's visit of column ``col`` (strip padded by ``pad``).
 
@@ -271,11 +286,15 @@ def _column_rows(ax, ay, bx, by, cx, cy, s0, s1, col, pad, h):
 
 
 @numba.njit(cache=True)
-def _contact_kernel(power: np.ndarray, forb: np.ndarray, eps: float) -> np.ndarray:
-    """Raw (piece, t_start, t_end) contact intervals of all pieces with the forbidden region."""
+def _contact_kernel(power: np.ndarray, forb: np.ndarray, sub: np.ndarray, eps: float):
+    """Raw (piece, t_start, t_end) contact intervals of all pieces with the forbidden region
+    ``forb`` and, in the same pass, with ``sub`` ⊆ ``forb`` (each in the order a pass over
+    that raster alone would find them): ``(raw, raw_sub)``."""
     h, w = forb.shape
     buf = np.empty((16, 3))
-    n = 0
+    bsub = np.empty((16, 3))
+    n = np.int64(0)  # not the literal 0, which would compile a second _push
+    m = np.int64(0)
     # outside the map: four closed half-planes, x ≤ lo, x ≥ hi, y ≤ lo, y ≥ hi
     out_lo = (-np.inf, w - 0.5 - eps, -np.inf, h - 0.5 - eps)
     out_hi = (-0.5 + eps, np.inf, -0.5 + eps, np.inf)
@@ -296,8 +315,10 @@ def _contact_kernel(power: np.ndarray, forb: np.ndarray, eps: float) -> np.ndarr
                 else:
                     ok, ta, tb = _preimage(ay, by, cy, s0, s1, out_lo[j], out_hi[j])
                 if ok:
-                    buf = _push(buf, np.int64(n), p, ta, tb)
+                    buf = _push(buf, n, p, ta, tb)
                     n += 1
+                    bsub = _push(bsub, m, p, ta, tb)
+                    m += 1
             c_lo, c_hi = _columns(_f(ax, bx, cx, s0), _f(ax, bx, cx, s1), eps, w)
             for col in range(c_lo, c_hi + 1):
                 ok, ta, tb, r_lo, r_hi = _column_rows(ax, ay, bx, by, cx, cy, s0, s1, col, eps, h)
@@ -305,9 +326,12 @@ def _contact_kernel(power: np.ndarray, forb: np.ndarray, eps: float) -> np.ndarr
                     if forb[row, col]:
                         ok2, tc, td = _preimage(ay, by, cy, ta, tb, row - 0.5 - eps, row + 0.5 + eps)
                         if ok2:
-                            buf = _push(buf, np.int64(n), p, tc, td)
+                            buf = _push(buf, n, p, tc, td)
                             n += 1
-    return buf[:n]
+                            if sub[row, col]:
+                                bsub = _push(bsub, m, p, tc, td)
+                                m += 1
+    return buf[:n], bsub[:m]
 
 
 @numba.njit(cache=True)
@@ -317,8 +341,16 @@ def _merge(raw: np.ndarray) -> np.ndarray:
     out = np.empty((n, 3))
     if n == 0:
         return out
-    key = raw[:, 0] * 4.0 + raw[:, 1]  # t ∈ [0, 1]: sorts by piece, then t_start
-    order = np.argsort(key)
+    # by piece, then t_start (insertion sort: few intervals, and no sort kernel to compile;
+    # intervals with equal piece and start merge the same in either order)
+    order = np.empty(n, dtype=np.int64)
+    for i in range(n):
+        k = i
+        while k > 0 and (raw[order[k - 1], 0] > raw[i, 0] or
+                         (raw[order[k - 1], 0] == raw[i, 0] and raw[order[k - 1], 1] > raw[i, 1])):
+            order[k] = order[k - 1]
+            k -= 1
+        order[k] = i
     m = 0
     for i in order:
         p, a, b = raw[i, 0], raw[i, 1], raw[i, 2]
@@ -334,24 +366,27 @@ def _merge(raw: np.ndarray) -> np.ndarray:
 
 
 @numba.njit(cache=True)
-def _true_classes(pts: np.ndarray, classes: np.ndarray, safety: bool) -> np.ndarray:
-    """True class of each point: blocked / buffer / outside / ok by the closed squares it lies on.
+def _true_classes(pts: np.ndarray, classes: np.ndarray) -> np.ndarray:
+    """True class of each point, row 0 with the safety feature, row 1 without: blocked / buffer /
+    outside / ok by the closed squares it lies on (buffer only counts with safety).
 
     Membership ``x - ½ ≤ px ≤ x + ½`` is tested against the exactly representable
     half-integers, so a point on a border is judged without rounding error.
     """
     h, w = classes.shape
-    out = np.zeros(pts.shape[0], dtype=np.uint8)
+    out = np.zeros((2, pts.shape[0]), dtype=np.uint8)  # rows: with, without the safety feature
     for i in range(pts.shape[0]):
         px, py = pts[i, 0], pts[i, 1]
-        fx, fy = int(np.floor(px)), int(np.floor(py))
+        # the one or two columns (rows) whose closed strip holds px (py): floor(px + ½) and,
+        # on a border, the one before it (x + ½ is exact for |x| < 2**52)
+        fx, fy = int(np.floor(px + 0.5)), int(np.floor(py + 0.5))
         blk = False
         buf = False
         outside = False
-        for cy in range(fy - 1, fy + 2):
+        for cy in range(fy - 1, fy + 1):
             if not (cy - 0.5 <= py <= cy + 0.5):
                 continue
-            for cx in range(fx - 1, fx + 2):
+            for cx in range(fx - 1, fx + 1):
                 if not (cx - 0.5 <= px <= cx + 0.5):
                     continue
                 if cx < 0 or cx >= w or cy < 0 or cy >= h:
@@ -360,15 +395,40 @@ def _true_classes(pts: np.ndarray, classes: np.ndarray, safety: bool) -> np.ndar
                     c = classes[cy, cx]
                     if c == BLOCKED:
                         blk = True
-                    elif c == BUFFER and safety:
+                    elif c == BUFFER:
                         buf = True
         if blk:
-            out[i] = BLOCKED_HIT
+            out[0, i] = out[1, i] = BLOCKED_HIT
         elif buf:
-            out[i] = BUFFER_HIT
+            out[0, i] = BUFFER_HIT
+            if outside:
+                out[1, i] = OUTSIDE
         elif outside:
-            out[i] = OUTSIDE
+            out[0, i] = out[1, i] = OUTSIDE
     return out
+
+
+@numba.njit(cache=True)
+def _exact_kernel(ctrl: np.ndarray, deg: np.ndarray, power: np.ndarray, pts: np.ndarray, classes: np.ndarray,
+                  forb: np.ndarray, sub: np.ndarray, eps: float):
+    """The exact verdicts' arrays with the safety feature (forbidden ``forb``) and without
+    (``sub``), in one call: ``(classes, floats, c_with, c_without, clear_with, clear_without)``,
+    ``classes`` the true classes of ``pts`` (row 0 with, row 1 without), ``floats`` packing
+    the merged contact intervals (c_with×3, then c_without×3) and their middle points
+    (c_with×2, c_without×2); a clearance is 0.0 when in contact."""
+    cls = _true_classes(pts, classes)
+    raw_s, raw_n = _contact_kernel(power, forb, sub, eps)
+    iv_s, iv_n = _merge(raw_s), _merge(raw_n)
+    cs, cn = iv_s.shape[0], iv_n.shape[0]
+    out = np.empty(5 * (cs + cn))
+    for r in range(cs + cn):
+        iv, q = (iv_s, r) if r < cs else (iv_n, r - cs)
+        out[3 * r], out[3 * r + 1], out[3 * r + 2] = iv[q, 0], iv[q, 1], iv[q, 2]
+        k = 3 * (cs + cn) + 2 * r
+        out[k], out[k + 1] = _point(ctrl, deg, int(iv[q, 0]), 0.5 * (iv[q, 1] + iv[q, 2]))
+    clear_s = _clearance_kernel(power, forb) if cs == 0 else 0.0
+    clear_n = _clearance_kernel(power, sub) if cn == 0 else 0.0
+    return cls, out, cs, cn, clear_s, clear_n
 
 
 @numba.njit(cache=True)
@@ -429,7 +489,7 @@ def _cubic_roots(c3: float, c2: float, c1: float, c0: float, lo: float, hi: floa
     return n
 
 
-@numba.njit(cache=True, inline="always")
+@numba.njit(cache=True)
 def _box_dist(px: float, py: float, col: int, row: int) -> float:
     dx = abs(px - col) - 0.5
     dy = abs(py - row) - 0.5
@@ -438,6 +498,35 @@ def _box_dist(px: float, py: float, col: int, row: int) -> float:
     if dy < 0.0:
         dy = 0.0
     return np.sqrt(dx * dx + dy * dy)
+
+
+@numba.njit(cache=True)
+def _segment_box_dist(x0: float, y0: float, x1: float, y1: float, col: int, row: int) -> float:
+    """Distance from the segment ``(x0, y0)–(x1, y1)`` to the closed square of ``(col, row)``:
+    0 if they meet (slab test), else attained at an end of the segment or a corner of the square."""
+    dx, dy = x1 - x0, y1 - y0
+    lo, hi = 0.0, 1.0
+    meets = True
+    for p0, d, a, b in ((x0, dx, col - 0.5, col + 0.5), (y0, dy, row - 0.5, row + 0.5)):
+        if d == 0.0:
+            if p0 < a or p0 > b:
+                meets = False
+        else:
+            ta, tb = (a - p0) / d, (b - p0) / d
+            if ta > tb:
+                ta, tb = tb, ta
+            lo, hi = max(lo, ta), min(hi, tb)
+    if meets and lo <= hi:
+        return 0.0
+    best = min(_box_dist(x0, y0, col, row), _box_dist(x1, y1, col, row))
+    L2 = dx * dx + dy * dy
+    for kx in (col - 0.5, col + 0.5):
+        for ky in (row - 0.5, row + 0.5):
+            u = 0.0
+            if L2 > 0.0:
+                u = min(max(((kx - x0) * dx + (ky - y0) * dy) / L2, 0.0), 1.0)
+            best = min(best, np.hypot(x0 + u * dx - kx, y0 + u * dy - ky))
+    return best
 
 
 @numba.njit(cache=True)
@@ -497,6 +586,23 @@ def _clearance_kernel(power: np.ndarray, forb: np.ndarray) -> float:
                     best = d
     if best <= 0.0:
         return 0.0
+    # A first bound: the part ends' distances to the forbidden squares within two cells of
+    # them (values the exact search below computes too, so the minimum is the same), which
+    # prunes that search.
+    for q in range(npart):
+        p = int(parts[q, 0])
+        for t in (parts[q, 1], parts[q, 2]):
+            x = _f(power[p, 0, 0], power[p, 1, 0], power[p, 2, 0], t)
+            y = _f(power[p, 0, 1], power[p, 1, 1], power[p, 2, 1], t)
+            c0, r0 = int(np.floor(x + 0.5)), int(np.floor(y + 0.5))
+            for row in range(max(r0 - 2, 0), min(r0 + 3, h)):
+                for col in range(max(c0 - 2, 0), min(c0 + 3, w)):
+                    if forb[row, col]:
+                        d = _box_dist(x, y, col, row)
+                        if d < best:
+                            best = d
+    if best <= 0.0:
+        return 0.0
     for q in range(npart):
         p = int(parts[q, 0])
         s0, s1 = parts[q, 1], parts[q, 2]
@@ -507,7 +613,8 @@ def _clearance_kernel(power: np.ndarray, forb: np.ndarray) -> float:
         y0, y1 = _f(ay, by, cy, s0), _f(ay, by, cy, s1)
         xmin, xmax = min(x0, x1), max(x0, x1)
         ymin, ymax = min(y0, y1), max(y0, y1)
-        r = min(1.0, best)
+        sag = 0.25 * np.hypot(cx, cy) * (s1 - s0) * (s1 - s0)  # max |P(t) - chord(t)| = |C| h²/4
+        r = min(2.0, best)
         while True:
             # squares within Chebyshev distance r of the part (a superset of the Euclidean r-ball)
             c_lo, c_hi = _columns(x0, x1, r, w)
@@ -519,6 +626,10 @@ def _clearance_kernel(power: np.ndarray, forb: np.ndarray) -> float:
                     gx = max(0.0, max((col - 0.5) - xmax, xmin - (col + 0.5)))
                     gy = max(0.0, max((row - 0.5) - ymax, ymin - (row + 0.5)))
                     if gx * gx + gy * gy >= best * best:
+                        continue
+                    # the part lies within `sag` of its chord: a square that far beyond best from
+                    # the chord is skipped (the margin dwarfs rounding, so the minimum is the same)
+                    if _segment_box_dist(x0, y0, x1, y1, col, row) - sag > best + 1e-9:
                         continue
                     d = _part_square_dist(ax, ay, bx, by, cx, cy, s0, s1, col, row, roots)
                     if d < best:
@@ -567,6 +678,7 @@ class ExactValidator:
         self._forb: dict[bool, np.ndarray] = {}
         self._tree: dict[bool, tuple[shapely.STRtree, np.ndarray]] = {}
         self._region: dict[bool, shapely.Geometry] = {}
+        self._last: tuple[Trajectory, tuple[Verdict, Verdict]] | None = None
 
     def forbidden(self, *, safety: bool) -> np.ndarray:
         """uint8 raster [y, x] of forbidden cells (1) for this safety setting."""
@@ -605,8 +717,9 @@ class ExactValidator:
 
     def contact_intervals(self, traj: Trajectory, *, safety: bool = True) -> np.ndarray:
         """c×3 ``(piece, t_start, t_end)`` where the curve meets the closed forbidden region."""
-        raw = _contact_kernel(traj.coefficients, self.forbidden(safety=safety), CONTACT_TOLERANCE)
-        return _merge(raw)
+        raw = _contact_kernel(traj.coefficients, self.forbidden(safety=True), self.forbidden(safety=False),
+                              CONTACT_TOLERANCE)
+        return _merge(raw[0 if safety else 1])
 
     def clearance(self, traj: Trajectory, *, safety: bool = True) -> float:
         """Exact minimum distance from the curve to the forbidden squares and the map's outside.
@@ -627,22 +740,37 @@ class ExactValidator:
         _, dist = self._strtree(safety).query_nearest(lines, return_distance=True, all_matches=False)
         return float(dist.min()) if len(dist) else float("inf")
 
-    def validate(self, traj: Trajectory, *, safety: bool = True) -> Verdict:
-        """Exact verdict, true point classes, clearance and contacts of ``traj`` (see module docstring)."""
-        safety = bool(safety)
+    def verdicts(self, traj: Trajectory) -> tuple[Verdict, Verdict]:
+        """The exact verdicts of ``traj`` with and without the safety feature, from one kernel call."""
         pts = traj.sample()
-        cls = _true_classes(pts, self.env.classes, safety)
-        iv = self.contact_intervals(traj, safety=safety)
-        ok = iv.shape[0] == 0
-        if ok:
-            clear = self.clearance(traj, safety=safety)
-            if clear <= 0.0:  # pragma: no cover - only within CONTACT_TOLERANCE of a square
-                clear = CONTACT_TOLERANCE
-            contacts = _EMPTY2
-        else:
-            clear = 0.0
-            contacts = traj.evaluate(iv[:, 0].astype(np.int64), 0.5 * (iv[:, 1] + iv[:, 2]))
-        return Verdict("exact", safety, ok, pts, cls, clear, contacts, iv)
+        cls, fl, cs, cn, clear_s, clear_n = _exact_kernel(
+            traj._ctrl, traj._deg, traj._power, pts, self.env.classes,  # type: ignore[attr-defined]
+            self.forbidden(safety=True), self.forbidden(safety=False), CONTACT_TOLERANCE)
+        cls.setflags(write=False)
+        fl.setflags(write=False)
+        m = 3 * (cs + cn)
+        iv = (fl[:3 * cs].reshape(cs, 3), fl[3 * cs:m].reshape(cn, 3))
+        mid = (fl[m:m + 2 * cs].reshape(cs, 2), fl[m + 2 * cs:].reshape(cn, 2))
+        res = []
+        for k, (c, clear) in enumerate(((cs, clear_s), (cn, clear_n))):
+            if c == 0:
+                if clear <= 0.0:  # pragma: no cover - only within CONTACT_TOLERANCE of a square
+                    clear = CONTACT_TOLERANCE
+                res.append(Verdict._of("exact", k == 0, True, pts, cls[k], float(clear), _EMPTY2, _EMPTY3))
+            else:
+                res.append(Verdict._of("exact", k == 0, False, pts, cls[k], 0.0, mid[k], iv[k]))
+        return res[0], res[1]
+
+    def validate(self, traj: Trajectory, *, safety: bool = True) -> Verdict:
+        """Exact verdict, true point classes, clearance and contacts of ``traj`` (see module docstring).
+
+        Both settings are judged in one pass and kept for the last trajectory, so asking for
+        the other setting of the same trajectory next costs nothing.
+        """
+        last = self._last
+        if last is None or last[0] is not traj:
+            last = self._last = (traj, self.verdicts(traj))
+        return last[1][0 if safety else 1]
 
 
 # A few recently used validators, so validate_exact() does not rebuild the geometry
