@@ -17,9 +17,12 @@ Examples
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import json
 import os
+import signal
+import threading
 import warnings
 import zlib
 from collections.abc import Iterable, Iterator
@@ -223,6 +226,32 @@ def encode_run(run: Any, *, view: bool = False) -> EncodedRun:
     return EncodedRun(run.run_id, tuple(out), meta, summary)
 
 
+@contextlib.contextmanager
+def interrupts_deferred():
+    """Hold Ctrl-C (SIGINT) back until the block ends, then raise it as usual.
+
+    A record group (a run's chunk and its metadata, the summary) is written whole or not at
+    all; an interrupt that lands inside one would otherwise leave a truncated file where a
+    closed one can be had a few milliseconds later. Only the main thread can swap the
+    handler; elsewhere (and when SIGINT is not handled by Python) this does nothing.
+    """
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    previous = signal.getsignal(signal.SIGINT)
+    if not callable(previous):  # SIG_IGN / SIG_DFL: nothing would be raised anyway
+        yield
+        return
+    pending: list = []
+    signal.signal(signal.SIGINT, lambda signum, frame: pending.append((signum, frame)))
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, previous)
+        if pending:
+            previous(*pending[0])  # the default handler raises KeyboardInterrupt here
+
+
 class McapWriter:
     """How uavplan writes every MCAP file, in one place (a context manager).
 
@@ -286,6 +315,10 @@ class McapWriter:
         if self._closed:
             return
         self._closed = True
+        with interrupts_deferred():
+            self._close()
+
+    def _close(self) -> None:
         try:
             if not self._broken:
                 try:
@@ -379,6 +412,12 @@ class ArchiveWriter(McapWriter):
         if not enc.messages or not all(data.startswith(prefix) for t, _, data in enc.messages if not is_view_topic(t)):
             raise ArchiveError(f"run {enc.run_id}: its encoded messages are not all tagged with its run_id")
         index = self._runs
+        with interrupts_deferred():  # a Ctrl-C waits for the run to be whole (milliseconds)
+            self._write_encoded(enc, index)
+            self._runs += 1
+        return index
+
+    def _write_encoded(self, enc: "EncodedRun", index: int) -> None:
         try:
             crc = 0
             for topic, step, data in enc.messages:
@@ -402,8 +441,6 @@ class ArchiveWriter(McapWriter):
             # truncated (readable up to there, resumable), never corrupt.
             self.interrupted()
             raise
-        self._runs += 1
-        return index
 
     def __enter__(self) -> "ArchiveWriter":
         return self

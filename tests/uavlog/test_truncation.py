@@ -246,3 +246,40 @@ def test_an_interrupted_writer_leaves_a_truncated_archive_not_a_corrupt_one(tmp_
         for r in uavlog.read_runs(p):
             got.append(r)
     assert [r.run_id for r in got] == [r.run_id for r in runs[:kept]]
+
+
+@pytest.mark.parametrize("where", ["messages", "metadata", "summary"])
+def test_a_real_ctrl_c_inside_a_run_waits_for_it_to_be_whole(tmp_path, campaign, monkeypatch, where):
+    """A SIGINT delivered while a run's records (or the summary) are being written is held back
+    until the group is whole, then raised: the archive closes whole, with that run in it.
+
+    Before, the same signal cut the run back and left a truncated file (campaign's Ctrl-C
+    then said "keeps every whole run" over an archive without its footer).
+    """
+    import signal as _signal
+
+    from uavlog.archive import ArchiveWriter
+
+    _, runs, ends = campaign
+    p = tmp_path / "s.mcap"
+    w = ArchiveWriter(p)
+    w.write_run(runs[0])
+    w.write_run(runs[1])
+    target = {"messages": "add_message", "metadata": "add_metadata", "summary": "finish"}[where]
+    real, calls = getattr(w._writer, target), []
+
+    def with_a_signal(*a, **k):  # the user presses Ctrl-C while this record is being written
+        calls.append(1)
+        if len(calls) == (21 if where == "messages" else 1):
+            os.kill(os.getpid(), _signal.SIGINT)
+        return real(*a, **k)
+
+    monkeypatch.setattr(w._writer, target, with_a_signal)
+    with pytest.raises(KeyboardInterrupt):
+        w.write_run(runs[2])
+        w.close()
+    w.close()
+    assert _signal.getsignal(_signal.SIGINT) is _signal.default_int_handler  # the handler is restored
+    res = uavlog.check_archive(p)
+    assert res.problems == [] and res.complete and res.runs_verified == 3
+    assert [r.run_id for r in uavlog.read_runs(p)] == [r.run_id for r in runs]
