@@ -94,19 +94,49 @@ def _start_child() -> subprocess.Popen | None:
         return None
 
 
+def _cpu_times() -> tuple[float, float] | None:
+    """(idle, total) jiffies of the whole machine from ``/proc/stat`` (None: not Linux)."""
+    try:
+        with open("/proc/stat") as f:
+            fields = [float(v) for v in f.readline().split()[1:]]
+    except (OSError, ValueError):
+        return None
+    return fields[3] + (fields[4] if len(fields) > 4 else 0.0), sum(fields[:8])  # idle + iowait; no guest time
+
+
+def _idle_cpus(window: float = 0.05) -> float | None:
+    """How many CPUs sat idle over the last ``window`` seconds (None: cannot tell).
+
+    Measured now, not the 1-minute load average: right after ``pip install`` the average
+    still counts the install's work on an idle machine.
+    """
+    import time
+
+    a = _cpu_times()
+    if a is None:
+        return None
+    time.sleep(window)
+    b = _cpu_times()
+    if b is None or b[1] <= a[1]:
+        return None
+    return (b[0] - a[0]) / (b[1] - a[1]) * (os.cpu_count() or 1)
+
+
 def _spare_cpu() -> bool:
-    """Whether the child would find idle CPU: this process's CPUs, less its own, less the 1-minute load, > 1/4.
+    """Whether the child would find idle CPU: besides this process's own, more than 1/4 of a CPU idle now.
 
     Without (one CPU, or a machine busy with other work) a child only competes with this
     process and costs its own start-up (~1 s of CPU): measured slower than compiling
-    everything here.
+    everything here. Where idle time cannot be read, the 1-minute load average stands in.
     """
     cpus = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else (os.cpu_count() or 1)
-    try:
-        load = os.getloadavg()[0]
-    except OSError:  # no load average on this system: go by the CPU count
-        load = 0.0
-    return cpus - 1 - load > 0.25
+    idle = _idle_cpus()
+    if idle is None:
+        try:
+            idle = cpus - os.getloadavg()[0]
+        except OSError:  # no load average either: go by the CPU count
+            idle = float(cpus)
+    return min(idle, cpus) - 1 > 0.25
 
 
 def prepare_plan_kernels(stream=None) -> bool:

@@ -117,10 +117,34 @@ def test_a_first_plan_compiles_each_kernel_once_the_approach_kernels_in_the_chil
 def test_a_child_only_with_a_cpu_to_spare(monkeypatch):
     import tools.compile_note as note
 
-    for cpus, load, spare in ((2, 0.3, True), (2, 0.8, False), (2, 1.5, False), (1, 0.0, False), (4, 2.5, True), (4, 2.8, False)):
+    # idle CPUs measured now (or, where they cannot be read, CPUs less the 1-minute load)
+    for cpus, idle, spare in ((2, 1.7, True), (2, 1.2, False), (2, 0.5, False), (1, 1.0, False), (4, 1.5, True),
+                              (4, 1.2, False), (2, 4.0, True)):
+        monkeypatch.setattr(os, "sched_getaffinity", lambda pid, n=cpus: set(range(n)))
+        monkeypatch.setattr(note, "_idle_cpus", lambda v=idle: v)
+        monkeypatch.setattr(os, "getloadavg", lambda: pytest.fail("the load average is only the fallback"))
+        assert note._spare_cpu() is spare, (cpus, idle)
+    monkeypatch.setattr(note, "_idle_cpus", lambda: None)
+    for cpus, load, spare in ((2, 0.3, True), (2, 0.8, False), (1, 0.0, False), (4, 2.5, True), (4, 2.8, False)):
         monkeypatch.setattr(os, "sched_getaffinity", lambda pid, n=cpus: set(range(n)))
         monkeypatch.setattr(os, "getloadavg", lambda v=load: (v, v, v))
         assert note._spare_cpu() is spare, (cpus, load)
+
+
+def test_idle_cpus_reads_the_machine_now(monkeypatch):
+    import tools.compile_note as note
+
+    if note._cpu_times() is None:
+        pytest.skip("no /proc/stat")
+    idle = note._idle_cpus(0.2)
+    assert idle is not None and 0.0 <= idle <= os.cpu_count() + 1e-9
+    # hand-worked: 50 of 100 jiffies idle over the window on a 4-CPU machine = 2 idle CPUs
+    samples = iter([(100.0, 1000.0), (150.0, 1100.0)])
+    monkeypatch.setattr(note, "_cpu_times", lambda: next(samples))
+    monkeypatch.setattr(os, "cpu_count", lambda: 4)
+    assert note._idle_cpus(0.0) == 2.0
+    samples = iter([(100.0, 1000.0), (100.0, 1000.0)])  # no time passed: cannot tell
+    assert note._idle_cpus(0.0) is None
 
 
 def test_without_a_spare_cpu_this_process_compiles_everything(monkeypatch):
