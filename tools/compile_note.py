@@ -73,7 +73,7 @@ def note_first_compilation(kernels=PLAN_KERNELS, stream=None) -> bool:
         return False
     _noted = True
     print("uavplan: compiling the planners with numba (first run after an install or a change only; "
-          "about 10 s, longer on a busy machine) ...", file=stream or sys.stderr, flush=True)
+          "about 10-20 s, longer on a busy machine) ...", file=stream or sys.stderr, flush=True)
     return True
 
 
