@@ -200,9 +200,11 @@ def after_search_ratio(timings: list[dict[str, float]]) -> None:
         for denom in ("search_s", "search_wall_s"):
             search = sum(t[denom] for t in sel)
             ratio = after / search if search > 0 else float("inf")
-            verdict = "PASS" if ratio <= AFTER_SEARCH_TARGET else "MISS"
-            print(f"after search / {denom}, {name}: {after:.3f} s / {search:.3f} s = {ratio:.2f}x "
-                  f"(target <= {AFTER_SEARCH_TARGET:.0f}x): {verdict}")
+            if sel is runs:  # each worker's first plan() loads numba's cache: not a search time
+                judged = "for reference only: the cache loads inflate search_wall_s"
+            else:
+                judged = f"target <= {AFTER_SEARCH_TARGET:.0f}x: {'PASS' if ratio <= AFTER_SEARCH_TARGET else 'MISS'}"
+            print(f"after search / {denom}, {name}: {after:.3f} s / {search:.3f} s = {ratio:.2f}x ({judged})")
 
 
 if __name__ == "__main__":
