@@ -198,27 +198,44 @@ def plain_fractions(approach: str, n_segments: int) -> tuple[np.ndarray, ...]:
     """
     if approach not in PLAIN_APPROACHES:
         raise PlanningError(f"approach: {approach!r} is not one of {', '.join(PLAIN_APPROACHES)}")
-    k = 1 if approach in ("bezier1", "bezier3") else 2
-    ends = approach in ("bezier3", "bezier4")
-    out = []
-    for i in range(n_segments):
-        if not ends and (i == 0 or i == n_segments - 1):
-            out.append(np.zeros(0, dtype=np.float64))
-        else:
-            out.append(equal_fractions(k))
-    return tuple(out)
+    n = max(int(n_segments), 0)
+    return _per_segment(*flat_plain_fractions(approach, np.arange(n), n))
 
 
 def path_fractions(approach: str, path: np.ndarray) -> tuple[np.ndarray, ...]:
     """:func:`plain_fractions` laid over the non-zero-length segments of ``path`` (others empty)."""
     path = np.asarray(path)
-    out = [np.zeros(0, dtype=np.float64) for _ in range(max(len(path) - 1, 0))]
+    n = max(len(path) - 1, 0)
     if len(path) < 2:
-        return tuple(out)
+        return tuple(np.zeros(0, dtype=np.float64) for _ in range(n))
     segs = np.flatnonzero(np.any(path[1:] != path[:-1], axis=1))
-    for s, f in zip(segs, plain_fractions(approach, len(segs))):
-        out[s] = f
-    return tuple(out)
+    return _per_segment(*flat_plain_fractions(approach, segs, n))
+
+
+def flat_plain_fractions(approach: str, segments: np.ndarray, n_segments: int) -> tuple[np.ndarray, np.ndarray]:
+    """The one rule of :func:`plain_fractions`, flat: over the non-zero segments ``segments``
+    (indices among ``n_segments``), the fractions in segment order and each segment's count."""
+    f = equal_fractions(1 if approach in ("bezier1", "bezier3") else 2)
+    counts = np.zeros(n_segments, dtype=np.int64)
+    counts[segments] = f.size
+    with_points = len(segments)
+    if approach in ("bezier1", "bezier2") and with_points:  # none on the first and the last
+        counts[segments[0]] = counts[segments[-1]] = 0
+        with_points = max(with_points - 2, 0)
+    return repeat_fractions(f, with_points), counts
+
+
+def repeat_fractions(f: np.ndarray, n: int) -> np.ndarray:
+    """``np.tile(f, n)`` for a short ``f`` (without np.tile's generality, which costs microseconds)."""
+    out = np.empty((n, f.size))
+    out[:] = f
+    return out.reshape(-1)
+
+
+def _per_segment(F: np.ndarray, counts: np.ndarray) -> tuple[np.ndarray, ...]:
+    """Flat fractions ``F`` split into one (fresh) array per segment by ``counts``."""
+    ends = np.cumsum(counts)
+    return tuple(F[e - c:e].copy() for e, c in zip(ends.tolist(), counts.tolist()))
 
 
 def construct(

@@ -36,7 +36,8 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from .arrays import readonly
-from .bezier import PLAIN_APPROACHES, AdaptiveStep, Trajectory, as_path, check_smoothing, equal_fractions
+from .bezier import (PLAIN_APPROACHES, AdaptiveStep, Trajectory, as_path, check_smoothing, equal_fractions,
+                     flat_plain_fractions, repeat_fractions)
 from .errors import PlanningError
 from .pathwork import PathWork
 from .validate import ExactValidator, Verdict
@@ -49,8 +50,13 @@ __all__ = ["DEFAULT_MAX_ITERATIONS", "smooth", "corner_fraction"]
 DEFAULT_MAX_ITERATIONS = 8
 
 
-def corner_fraction(level: int) -> float:
-    """``g(s) = 1/(s+4)``: distance (as a fraction of the segment) of a level-``s`` corner's end points."""
+def corner_fraction(level):
+    """``g(s) = 1/(s+4)``: distance (as a fraction of the segment) of a level-``s`` corner's end points.
+
+    ``level``: an int, or an int array (then an array of the fractions).
+    """
+    if isinstance(level, np.ndarray):
+        return 1.0 / (level + 4)
     return 1.0 / (int(level) + 4)
 
 
@@ -111,7 +117,8 @@ def smooth(
             raise PlanningError("work: the PathWork was built for another environment")
     if approach in PLAIN_APPROACHES:
         w = work if work is not None else PathWork(env, path)
-        return w.trajectory(approach, w.named(approach, lambda: _plain_fractions(approach, w.segments, len(w.path))))
+        built = w.named(approach, lambda: flat_plain_fractions(approach, w.segments, max(len(w.path) - 1, 0)))
+        return w.trajectory(approach, built)
     if env is None:
         raise PlanningError(f"env: approach {approach!r} validates as it goes and needs the environment (env=...)")
     if isinstance(max_iterations, bool) or not isinstance(max_iterations, (int, np.integer)) or max_iterations < 0:
@@ -125,25 +132,6 @@ def smooth(
     if approach == "adaptive":
         return _adaptive(work, driver, bool(safety), int(max_iterations))
     return _adaptive_corner(work, driver, bool(safety), int(max_iterations))
-
-
-def _plain_fractions(approach: str, segments: np.ndarray, k: int) -> tuple[np.ndarray, np.ndarray]:
-    """:func:`planners.bezier.path_fractions` as flat fractions and per-segment counts."""
-    f = equal_fractions(1 if approach in ("bezier1", "bezier3") else 2)
-    counts = np.zeros(max(k - 1, 0), dtype=np.int64)
-    counts[segments] = f.size
-    with_points = len(segments)
-    if approach in ("bezier1", "bezier2") and with_points:
-        counts[segments[0]] = counts[segments[-1]] = 0
-        with_points = max(with_points - 2, 0)
-    return _repeat(f, with_points), counts
-
-
-def _repeat(f: np.ndarray, n: int) -> np.ndarray:
-    """``np.tile(f, n)`` for a short ``f`` (without np.tile's generality, which costs microseconds)."""
-    out = np.empty((n, f.size))
-    out[:] = f
-    return out.reshape(-1)
 
 
 _NONE = readonly(np.zeros(0, dtype=np.int64))
@@ -167,7 +155,7 @@ def _equal_fractions(work: PathWork, k: int) -> tuple[np.ndarray, np.ndarray]:
     """Flat fractions and counts of ``k`` equally spaced points on every non-zero segment."""
     counts = np.zeros(max(len(work.path) - 1, 0), dtype=np.int64)
     counts[work.segments] = k
-    return _repeat(equal_fractions(k), len(work.segments)), counts
+    return repeat_fractions(equal_fractions(k), len(work.segments)), counts
 
 
 def _failing_corners(verdict: Verdict, traj: Trajectory, corner_of_piece: np.ndarray) -> np.ndarray:
@@ -190,8 +178,8 @@ def _corner_fractions(work: PathWork, level: np.ndarray) -> tuple[np.ndarray, np
     counts[work.segments] = 2
     lv = np.concatenate([level[:1], level, level[-1:]])  # segment j lies between corners j-1 and j
     F = np.empty((len(work.segments), 2))
-    F[:, 0] = 1.0 / (lv[:-1] + 4)
-    F[:, 1] = 1.0 - 1.0 / (lv[1:] + 4)
+    F[:, 0] = corner_fraction(lv[:-1])
+    F[:, 1] = 1.0 - corner_fraction(lv[1:])
     return F.ravel(), counts
 
 
