@@ -76,8 +76,8 @@ def los_kernel(passable: np.ndarray, x0: int, y0: int, x1: int, y1: int) -> bool
         return False
     dx = x1 - x0
     dy = y1 - y0
-    # transposed is passed as the constant False or True: numba compiles _walk for each (the one
-    # deliberate pair of specialisations, docs/design.md), and the walk's inner test folds —
+    # transposed is passed as the constant False or True: numba compiles _walk for each (one of the three
+    # deliberate pairs of specialisations, docs/design.md), and the walk's inner test folds —
     # a run-time flag there costs the line-of-sight test ~10 % (measured).
     if abs(dx) >= abs(dy):
         if dx < 0:

@@ -76,12 +76,6 @@ class ShapeMetrics(ValueEq):
     c2: bool
 
 
-def _angle(u: np.ndarray, v: np.ndarray) -> np.ndarray:
-    cross = u[..., 0] * v[..., 1] - u[..., 1] * v[..., 0]
-    dot = np.sum(u * v, axis=-1)
-    return np.arctan2(np.abs(cross), dot)
-
-
 @numba.njit(cache=True)
 def _hull_bound(ax: float, ay: float, mx: float, my: float, bx: float, by: float,
                 poly: np.ndarray, segs: np.ndarray, ns: int) -> tuple[float, float, float]:
