@@ -98,10 +98,16 @@ def _cpu_times() -> tuple[float, float] | None:
     """(idle, total) jiffies of the whole machine from ``/proc/stat`` (None: not Linux)."""
     try:
         with open("/proc/stat") as f:
-            fields = [float(v) for v in f.readline().split()[1:]]
-    except (OSError, ValueError):
+            return _parse_cpu_line(f.readline())
+    except (OSError, ValueError, IndexError):
         return None
-    return fields[3] + (fields[4] if len(fields) > 4 else 0.0), sum(fields[:8])  # idle + iowait; no guest time
+
+
+def _parse_cpu_line(line: str) -> tuple[float, float]:
+    """(idle + iowait, total) of ``/proc/stat``'s first line: ``cpu user nice system idle iowait irq
+    softirq steal guest guest_nice`` (guest time is already counted in user and nice)."""
+    fields = [float(v) for v in line.split()[1:]]
+    return fields[3] + (fields[4] if len(fields) > 4 else 0.0), sum(fields[:8])
 
 
 def _idle_cpus(window: float = 0.05) -> float | None:

@@ -138,6 +138,8 @@ def test_idle_cpus_reads_the_machine_now(monkeypatch):
         pytest.skip("no /proc/stat")
     idle = note._idle_cpus(0.2)
     assert idle is not None and 0.0 <= idle <= os.cpu_count() + 1e-9
+    # /proc/stat's first line: user nice system idle iowait irq softirq steal guest guest_nice
+    assert note._parse_cpu_line("cpu  300 20 80 500 40 10 30 20 70 5\n") == (540.0, 1000.0)
     # hand-worked: 50 of 100 jiffies idle over the window on a 4-CPU machine = 2 idle CPUs
     samples = iter([(100.0, 1000.0), (150.0, 1100.0)])
     monkeypatch.setattr(note, "_cpu_times", lambda: next(samples))
