@@ -129,6 +129,12 @@ class RunStream:
             return None
         return self._counted(facts)
 
+    def facts_or_runs(self, *, summaries: bool = True, flights: bool = False) -> Iterator[Any]:
+        """What ``report`` and ``diff`` aggregate: :meth:`facts` (unless ``summaries`` is off,
+        ``--no-summaries``), else this stream of decoded runs."""
+        facts = self.facts(flights=flights) if summaries else None
+        return self if facts is None else facts
+
     def _counted(self, facts: list[Any]) -> Iterator[Any]:
         # Counted and closed as iterating counts runs, so that progress lines come in the same order.
         for f in facts:

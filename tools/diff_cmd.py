@@ -102,18 +102,13 @@ def _chart(table, path: str, **kw) -> None:
     print(f"chart: {path}", file=sys.stderr)
 
 
-def _runs(stream: RunStream, args: argparse.Namespace):
-    """The archive's per-run summaries (the fast path; flights do not matter here), else the stream."""
-    facts = None if args.no_summaries else stream.facts(flights=True)
-    return stream if facts is None else facts
-
-
 def run(args: argparse.Namespace) -> int:
     from uavlog.diff import ab_table, approach_table, diff_archives
 
     if args.other is None:
         stream = RunStream(args.archive)
-        table = approach_table(_runs(stream, args), by_group=args.by_group)
+        runs = stream.facts_or_runs(summaries=not args.no_summaries, flights=True)  # flight limits do not matter here
+        table = approach_table(runs, by_group=args.by_group)
         if args.png:
             _chart(table, args.png)
         if args.json:
@@ -124,7 +119,9 @@ def run(args: argparse.Namespace) -> int:
     if args.by_group:
         raise UsageError("--by-group is for a single archive")
     sa, sb = RunStream(args.archive, label="A"), RunStream(args.other, label="B")
-    d = diff_archives(_runs(sa, args), _runs(sb, args))
+    # flight limits do not change what diff compares (flights=True)
+    a, b = (s.facts_or_runs(summaries=not args.no_summaries, flights=True) for s in (sa, sb))
+    d = diff_archives(a, b)
     if d.matched == 0:
         raise UsageError(f"no run of {sa.path} ({sa.read} runs) matches a run of {sb.path} ({sb.read} runs): "
                          "the two archives were not run on the same environments")

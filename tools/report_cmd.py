@@ -50,8 +50,7 @@ def make_report(archive: str, out: str | None = None, stream: RunStream | None =
         paths = write_flight_campaign_report(rep, out_dir, _pct)
     else:
         stream = stream or RunStream(archive)
-        facts = stream.facts() if summaries else None  # the per-run summaries, else every run decoded
-        rep = campaign_report(stream if facts is None else facts, config=config)
+        rep = campaign_report(stream.facts_or_runs(summaries=summaries), config=config)
         rep["truncated"] = stream.truncated
         paths = write_report(rep, out_dir)
     paths["_report"] = rep
