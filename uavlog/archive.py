@@ -34,7 +34,7 @@ from mcap.records import Channel, Chunk, ChunkIndex, Header, Message, Metadata, 
 from mcap.writer import CompressionType, Writer
 
 from . import schema as S
-from .codec import CodecError, decode, encode, encode_array
+from .codec import SAMPLES_TAG, CodecError, decode, encode, encode_array, encode_dataclass
 from .errors import ArchiveError, CorruptArchive, TruncatedArchive, TruncatedArchiveWarning
 from .foxglove_view import VIEW_ENCODING, is_view_topic
 from .foxglove_view import stamp as stamp_view
@@ -142,8 +142,17 @@ def _run_messages(run: Any) -> list[tuple[str, int, dict[str, Any]]]:
             sr[f.name] = encode(getattr(res, f.name))
     sr["has_trace"] = tr is not None
     out.append((S.TOPIC_SEARCH_RESULT, lay.found_step, sr))
+    samples = _SampleSets(rid)
     for i, (rec, steps) in enumerate(zip(run.approaches, lay.approaches)):
         name = rec.trajectory.label
+        verdicts = []
+        for key, verdict in rec.verdicts.items():
+            if not (isinstance(key, tuple) and len(key) == 2 and isinstance(key[0], str) and isinstance(key[1], bool)):
+                raise ArchiveError(f"run {rid}: verdict key {key!r} is not a (validator, safety) pair")
+            ref = samples.ref(verdict.points, out, steps.final)  # format 6: the points once per distinct curve
+            verdicts.append((S.TOPIC_VERDICT, steps.final, {
+                "run_id": rid, "index": i, "approach": name, "validator": key[0], "safety": key[1],
+                "verdict": encode_dataclass(verdict, {"points": ref})}))
         body = {"run_id": rid, "index": i, "approach": name, "driver": rec.trajectory.driver,
                 "trajectory": encode(rec.trajectory)}
         extra = _extra(rec, _APPROACH_FIELDS)
@@ -152,12 +161,7 @@ def _run_messages(run: Any) -> list[tuple[str, int, dict[str, Any]]]:
         out.append((S.TOPIC_TRAJECTORY, steps.final, body))
         out.append((S.TOPIC_METRICS, steps.final,
                     {"run_id": rid, "index": i, "approach": name, "metrics": encode(rec.metrics)}))
-        for key, verdict in rec.verdicts.items():
-            if not (isinstance(key, tuple) and len(key) == 2 and isinstance(key[0], str) and isinstance(key[1], bool)):
-                raise ArchiveError(f"run {rid}: verdict key {key!r} is not a (validator, safety) pair")
-            out.append((S.TOPIC_VERDICT, steps.final, {"run_id": rid, "index": i, "approach": name,
-                                                       "validator": key[0], "safety": key[1],
-                                                       "verdict": encode(verdict)}))
+        out += verdicts
     out.append((S.TOPIC_TIMING, lay.last_step, {"run_id": rid, "search_runtime_s": encode(res.runtime_s),
                                                 "timing": encode(run.timing)}))
     counts: dict[str, int] = {}
@@ -165,6 +169,31 @@ def _run_messages(run: Any) -> list[tuple[str, int, dict[str, Any]]]:
         counts[topic] = counts.get(topic, 0) + 1
     out.append((S.TOPIC_END, lay.last_step, {"run_id": rid, "counts": counts}))
     return out
+
+
+class _SampleSets:
+    """A run's sample sets (format 6): each distinct verdict ``points`` array once, as a ``/samples`` message,
+    referred to by number (``{"$samples": k}``) from every verdict whose points it is, bit for bit."""
+
+    def __init__(self, run_id: str) -> None:
+        self.run_id = run_id
+        self.by_id: dict[int, tuple[Any, dict[str, int]]] = {}  # id(points) -> (points, its reference): one object
+        self.by_bytes: dict[tuple[str, tuple[int, ...], bytes], dict[str, int]] = {}  # equal arrays of other objects
+
+    def ref(self, points: Any, out: list, step: int) -> dict[str, int]:
+        """The reference to ``points`` (a Verdict's m x 2 float64 array), appending its ``/samples`` message to
+        ``out`` (at ``step``) when the run has no equal set yet."""
+        hit = self.by_id.get(id(points))
+        if hit is not None and hit[0] is points:
+            return hit[1]
+        key = (points.dtype.str, points.shape, points.tobytes())
+        ref = self.by_bytes.get(key)
+        if ref is None:
+            k = len(self.by_bytes)
+            ref = self.by_bytes[key] = {SAMPLES_TAG: k}
+            out.append((S.TOPIC_SAMPLES, step, {"run_id": self.run_id, "set": k, "points": encode_array(points)}))
+        self.by_id[id(points)] = (points, ref)
+        return ref
 
 
 def _run_metadata(run: Any) -> dict[str, str]:

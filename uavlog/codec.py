@@ -15,6 +15,10 @@ non-finite ``float``      ``{"$float": "nan" | "inf" | "-inf"}``, or ``"0x<16 he
                           NaN with a non-default bit pattern
 numpy scalar              ``{"$scalar": <array object of shape []>}``
 ``tuple``                 ``{"$tuple": [...]}``
+tuple of arrays, all of   ``{"$arrays": {"dtype": "float64", "shapes": [[3, 2], [2, 2]], "data": "<base64>"}}``
+one dtype (format 6)      (``data``: the arrays' C-order little-endian bytes, one after another)
+a run's sample points     ``{"$samples": k}``: a verdict's ``points``, the ``k``-th ``/samples`` set of its
+(format 6)                run; decodes only where the reader passes the run's sets (``decode(obj, samples=...)``)
 ``bytes``                 ``{"$bytes": "<base64>"}``
 dataclass instance        ``{"$dataclass": "planners.bezier.Trajectory", "fields": {...}}``
                           (the ``init`` fields only; the rest is derived by the class)
@@ -32,6 +36,7 @@ arbitrary code. A class that moved keeps reading under its old path
 from __future__ import annotations
 
 import base64
+from binascii import b2a_base64
 import dataclasses
 import importlib
 import math
@@ -41,8 +46,8 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["CodecError", "encode", "decode", "encode_array", "decode_array", "trust_module", "ARRAY_KEYS", "MOVED_CLASSES",
-           "strict_json"]
+__all__ = ["CodecError", "encode", "encode_dataclass", "decode", "encode_array", "decode_array", "trust_module",
+           "ARRAY_KEYS", "MOVED_CLASSES", "strict_json", "SAMPLES_TAG"]
 
 ARRAY_KEYS = frozenset(("dtype", "shape", "data"))
 _CANONICAL_NAN = struct.pack("<d", float("nan"))
@@ -65,23 +70,75 @@ def _trusted(module: str) -> bool:
 
 
 # ----------------------------------------------------------------------------- arrays
-_DTYPE_NAME: dict[np.dtype, str] = {}  # dtype -> name, filled on first use (dtype.name is slow)
+#: dtype -> (name, whether its bytes are already little-endian), filled on first use (dtype.name is slow)
+_DTYPE_NAME: dict[np.dtype, tuple[str, bool]] = {}
+_LITTLE_HOST = sys.byteorder == "little"
+
+
+def _dtype_info(dt: np.dtype) -> tuple[str, bool]:
+    info = _DTYPE_NAME.get(dt)
+    if info is None:
+        if dt.kind not in _DTYPE_KINDS or dt.fields is not None:
+            raise CodecError(f"cannot archive an array of dtype {dt} (numbers and booleans only)")
+        info = _DTYPE_NAME[dt] = (dt.name, dt.byteorder in "<|=" and _LITTLE_HOST)
+    return info
+
+
+def _le_bytes(a: np.ndarray, little: bool) -> bytes:
+    """The C-order little-endian bytes of ``a``."""
+    if not little:
+        a = a.astype(a.dtype.newbyteorder("<"))
+    return a.tobytes()  # C order, whatever the array's layout
+
+
+def _b64(raw: bytes) -> str:
+    return b2a_base64(raw, newline=False).decode("ascii")
 
 
 def encode_array(a: np.ndarray) -> dict[str, Any]:
     """``{"dtype", "shape", "data"}`` of a numeric/boolean array (little-endian, C order)."""
     a = np.asarray(a)
-    name = _DTYPE_NAME.get(a.dtype)
-    if name is None:
-        if a.dtype.kind not in _DTYPE_KINDS or a.dtype.fields is not None:
-            raise CodecError(f"cannot archive an array of dtype {a.dtype} (numbers and booleans only)")
-        name = _DTYPE_NAME[a.dtype] = a.dtype.name
-    le = a if a.dtype.byteorder in "<|=" and sys.byteorder == "little" else a.astype(a.dtype.newbyteorder("<"))
-    return {
-        "dtype": name,
-        "shape": [int(n) for n in a.shape],
-        "data": base64.b64encode(np.ascontiguousarray(le).tobytes()).decode("ascii"),
-    }
+    name, little = _dtype_info(a.dtype)
+    return {"dtype": name, "shape": list(a.shape), "data": _b64(_le_bytes(a, little))}
+
+
+def _encode_arrays(items: tuple) -> dict[str, Any]:
+    """``{"$arrays": {"dtype", "shapes", "data"}}`` of a non-empty tuple of arrays of one dtype (format 6)."""
+    name, little = _dtype_info(items[0].dtype)
+    return {"$arrays": {"dtype": name, "shapes": [list(a.shape) for a in items],
+                        "data": _b64(b"".join([_le_bytes(a, little) for a in items]))}}
+
+
+def _packable(items: tuple) -> bool:
+    if not items:
+        return False
+    dt = None
+    for a in items:
+        if type(a) is not np.ndarray:
+            return False
+        if dt is None:
+            dt = a.dtype
+        elif a.dtype != dt:
+            return False
+    return True
+
+
+def _array_of(dtype: Any, data: Any) -> tuple[np.dtype, bytes]:
+    """The dtype and the raw bytes of an array's dtype name and base64 data."""
+    try:
+        dt = np.dtype(dtype)
+        raw = base64.b64decode(data, validate=True)
+    except (TypeError, ValueError) as exc:
+        raise CodecError(f"malformed array object: {exc}") from None
+    if dt.kind not in _DTYPE_KINDS:
+        raise CodecError(f"array dtype {dt} is not allowed in an archive")
+    return dt, raw
+
+
+def _shape(shape: Any) -> tuple[int, ...]:
+    if not isinstance(shape, list) or not all(type(n) is int and n >= 0 for n in shape):
+        raise CodecError(f"malformed array shape {_short(shape)}")
+    return tuple(shape)
 
 
 def decode_array(obj: Any) -> np.ndarray:
@@ -89,21 +146,42 @@ def decode_array(obj: Any) -> np.ndarray:
     if not isinstance(obj, dict) or set(obj) != ARRAY_KEYS:
         raise CodecError(f"expected an array object with keys dtype/shape/data, got {_short(obj)}")
     try:
-        dt = np.dtype(obj["dtype"])
         shape = tuple(int(n) for n in obj["shape"])
-        raw = base64.b64decode(obj["data"], validate=True)
     except (TypeError, ValueError) as exc:
         raise CodecError(f"malformed array object: {exc}") from None
-    if dt.kind not in _DTYPE_KINDS:
-        raise CodecError(f"array dtype {dt} is not allowed in an archive")
+    dt, raw = _array_of(obj["dtype"], obj["data"])
     n = math.prod(shape)
     if len(raw) != n * dt.itemsize:
         raise CodecError(f"array of shape {list(shape)} and dtype {dt} needs {n * dt.itemsize} bytes, has {len(raw)}")
     arr = np.frombuffer(raw, dtype=dt.newbyteorder("<")).reshape(shape)
-    if sys.byteorder != "little":  # pragma: no cover - big-endian hosts
+    if not _LITTLE_HOST:  # pragma: no cover - big-endian hosts
         arr = arr.astype(dt)
         arr.setflags(write=False)
     return arr
+
+
+def _decode_arrays(v: Any) -> tuple[np.ndarray, ...]:
+    """The tuple of (read-only) arrays of a ``$arrays`` value."""
+    if not isinstance(v, dict) or set(v) != {"dtype", "shapes", "data"} or not isinstance(v["shapes"], list) \
+            or not v["shapes"]:
+        raise CodecError(f"$arrays needs an object with dtype, a non-empty list of shapes, and data, got {_short(v)}")
+    shapes = [_shape(s) for s in v["shapes"]]
+    dt, raw = _array_of(v["dtype"], v["data"])
+    sizes = [math.prod(s) for s in shapes]
+    if len(raw) != sum(sizes) * dt.itemsize:
+        raise CodecError(f"$arrays of shapes {v['shapes']} and dtype {dt} need {sum(sizes) * dt.itemsize} bytes, "
+                         f"have {len(raw)}")
+    flat = np.frombuffer(raw, dtype=dt.newbyteorder("<"))
+    out = []
+    at = 0
+    for shape, n in zip(shapes, sizes):
+        a = flat[at:at + n].reshape(shape)
+        if not _LITTLE_HOST:  # pragma: no cover - big-endian hosts
+            a = a.astype(dt)
+            a.setflags(write=False)
+        out.append(a)
+        at += n
+    return tuple(out)
 
 
 # ----------------------------------------------------------------------------- floats
@@ -129,58 +207,117 @@ def _decode_float(s: Any) -> float:
 
 
 # ----------------------------------------------------------------------------- generic
+#: The tag of a reference to one of a run's sample sets (format 6, ``/samples``).
+SAMPLES_TAG = "$samples"
+_FIELDS: dict[type, tuple[str, str, tuple[str, ...]]] = {}  # dataclass -> (tag key, its name, its init fields)
+
+
+def _dataclass_info(cls: type) -> tuple[str, str, tuple[str, ...]]:
+    info = _FIELDS.get(cls)
+    if info is None:
+        info = _FIELDS[cls] = ("$dataclass", f"{cls.__module__}.{cls.__qualname__}",
+                               tuple(f.name for f in dataclasses.fields(cls) if f.init))
+    return info
+
+
+def encode_dataclass(value: Any, replace: dict[str, Any] | None = None) -> dict[str, Any]:
+    """The ``$dataclass`` object of a dataclass instance; ``replace`` gives some fields' JSON forms ready-made
+    (those fields are not encoded: a verdict's ``points`` as a ``$samples`` reference, say)."""
+    _, name, names = _dataclass_info(type(value))
+    if replace:
+        fields = {n: replace[n] if n in replace else encode(getattr(value, n)) for n in names}
+    else:
+        fields = {n: encode(getattr(value, n)) for n in names}
+    return {"$dataclass": name, "fields": fields}
+
+
+def _same(v: Any) -> Any:
+    return v
+
+
+def _encode_list(v: list) -> list:
+    return [encode(x) for x in v]
+
+
+def _encode_tuple(v: tuple) -> dict[str, Any]:
+    if _packable(v):
+        return _encode_arrays(v)
+    return {"$tuple": [encode(x) for x in v]}
+
+
+def _encode_dict(value: dict) -> dict[str, Any]:
+    keys = list(value)
+    plain = all(type(k) is str and not k.startswith("$") for k in keys) and set(keys) != ARRAY_KEYS
+    if plain:
+        return {k: encode(v) for k, v in value.items()}
+    return {"$dict": [[encode(k), encode(v)] for k, v in value.items()]}
+
+
+def _encode_bytes(v: bytes) -> dict[str, Any]:
+    return {"$bytes": base64.b64encode(v).decode("ascii")}
+
+
+def _encode_scalar(v: np.generic) -> dict[str, Any]:
+    return {"$scalar": encode_array(np.asarray(v))}
+
+
+#: exact type -> its encoder (dataclasses and numpy scalar types are added as they are met)
+_ENCODERS: dict[type, Any] = {type(None): _same, bool: _same, str: _same, int: _same, float: _encode_float,
+                              list: _encode_list, tuple: _encode_tuple, dict: _encode_dict, bytes: _encode_bytes,
+                              np.ndarray: encode_array}
+
+
 def encode(value: Any) -> Any:
     """The JSON-ready form of ``value`` (see the module docstring); raises :class:`CodecError`."""
-    if value is None or isinstance(value, (bool, str)):
+    enc = _ENCODERS.get(type(value))
+    if enc is not None:
+        return enc(value)
+    return _encode_other(value)
+
+
+def _encode_other(value: Any) -> Any:
+    """Types without an exact-type encoder: subclasses and first sightings (cached where the type decides)."""
+    if isinstance(value, str):
         return value
-    if isinstance(value, int) and type(value) is int:
-        return value
-    if type(value) is float:
-        return _encode_float(value)
     if isinstance(value, np.ndarray):
         return encode_array(value)
     if isinstance(value, np.generic):
-        return {"$scalar": encode_array(np.asarray(value))}
-    if type(value) is list:
-        return [encode(v) for v in value]
-    if type(value) is tuple:
-        return {"$tuple": [encode(v) for v in value]}
-    if type(value) is dict:
-        keys = list(value)
-        plain = all(type(k) is str and not k.startswith("$") for k in keys) and set(keys) != ARRAY_KEYS
-        if plain:
-            return {k: encode(v) for k, v in value.items()}
-        return {"$dict": [[encode(k), encode(v)] for k, v in value.items()]}
-    if isinstance(value, (bytes, bytearray)) and type(value) is bytes:
-        return {"$bytes": base64.b64encode(value).decode("ascii")}
+        _ENCODERS[type(value)] = _encode_scalar
+        return _encode_scalar(value)
     if dataclasses.is_dataclass(value) and not isinstance(value, type):
-        cls = type(value)
-        name = f"{cls.__module__}.{cls.__qualname__}"
-        fields = {f.name: encode(getattr(value, f.name)) for f in dataclasses.fields(value) if f.init}
-        return {"$dataclass": name, "fields": fields}
+        _dataclass_info(type(value))
+        _ENCODERS[type(value)] = encode_dataclass
+        return encode_dataclass(value)
     raise CodecError(f"cannot archive a value of type {type(value).__module__}.{type(value).__qualname__}")
 
 
-def decode(obj: Any) -> Any:
-    """The value :func:`encode` was given; raises :class:`CodecError` on malformed input."""
+def decode(obj: Any, samples: dict[int, np.ndarray] | None = None) -> Any:
+    """The value :func:`encode` was given; raises :class:`CodecError` on malformed input.
+
+    ``samples``: the run's sample sets (format 6), by number, which ``$samples`` references
+    name; without them a reference is an error.
+    """
     if obj is None or isinstance(obj, (bool, str, int, float)):
         return obj
     if isinstance(obj, list):
-        return [decode(v) for v in obj]
+        return [decode(v, samples) for v in obj]
     if not isinstance(obj, dict):
         raise CodecError(f"unexpected JSON value {_short(obj)}")
-    keys = set(obj)
-    if keys == ARRAY_KEYS:
+    if len(obj) == 3 and "data" in obj and "dtype" in obj and "shape" in obj:
         return decode_array(obj)
-    if len(keys) == 1:
-        (tag,) = keys
+    if len(obj) == 1:
+        (tag,) = obj
         v = obj[tag]
+        if tag == "$arrays":
+            return _decode_arrays(v)
+        if tag == SAMPLES_TAG:
+            return _resolve_samples(v, samples)
         if tag == "$float":
             return _decode_float(v)
         if tag == "$tuple":
             if not isinstance(v, list):
                 raise CodecError("$tuple needs a list")
-            return tuple(decode(x) for x in v)
+            return tuple(decode(x, samples) for x in v)
         if tag == "$scalar":
             arr = decode_array(v)
             if arr.shape != ():
@@ -189,14 +326,23 @@ def decode(obj: Any) -> Any:
         if tag == "$dict":
             if not isinstance(v, list) or not all(isinstance(p, list) and len(p) == 2 for p in v):
                 raise CodecError("$dict needs a list of [key, value] pairs")
-            return {_hashable(decode(k)): decode(x) for k, x in v}
+            return {_hashable(decode(k, samples)): decode(x, samples) for k, x in v}
         if tag == "$bytes":
             return base64.b64decode(v, validate=True)
-    if keys == {"$dataclass", "fields"}:
-        return _decode_dataclass(obj["$dataclass"], obj["fields"])
-    if any(k.startswith("$") for k in keys):
-        raise CodecError(f"unknown tagged value with keys {sorted(keys)}")
-    return {k: decode(v) for k, v in obj.items()}
+    if len(obj) == 2 and "$dataclass" in obj and "fields" in obj:
+        return _decode_dataclass(obj["$dataclass"], obj["fields"], samples)
+    if any(k.startswith("$") for k in obj):
+        raise CodecError(f"unknown tagged value with keys {sorted(obj)}")
+    return {k: decode(v, samples) for k, v in obj.items()}
+
+
+def _resolve_samples(k: Any, samples: dict[int, np.ndarray] | None) -> np.ndarray:
+    if samples is None:
+        raise CodecError(f"a {SAMPLES_TAG} reference ({_short(k)}) outside a run's verdicts: nothing to resolve it to")
+    if type(k) is not int or k not in samples:
+        raise CodecError(f"a {SAMPLES_TAG} reference to sample set {_short(k)}, which the run does not have "
+                         f"(it has {len(samples)}: {sorted(samples)[:10]})")
+    return samples[k]
 
 
 def _hashable(k: Any) -> Any:
@@ -231,7 +377,7 @@ def resolve_class(name: str) -> type:
     return cls
 
 
-def _decode_dataclass(name: Any, fields: Any) -> Any:
+def _decode_dataclass(name: Any, fields: Any, samples: dict[int, np.ndarray] | None = None) -> Any:
     cls = resolve_class(name)
     if not isinstance(fields, dict):
         raise CodecError(f"{name}: fields must be an object")
@@ -241,7 +387,7 @@ def _decode_dataclass(name: Any, fields: Any) -> Any:
         raise CodecError(
             f"{name} has no field(s) {sorted(unknown)}: the archive was written by another version of {cls.__module__}"
         )
-    kwargs = {k: decode(v) for k, v in fields.items()}
+    kwargs = {k: decode(v, samples) for k, v in fields.items()}
     try:
         return cls(**kwargs)
     except Exception as exc:

@@ -17,13 +17,13 @@ __all__ = [
     "failures_entity",
     "CLASS_COLORS", "POINT_CLASS_COLORS", "OVERLAY_COLORS",
     "TOPICS", "TOPIC_CONFIG", "TOPIC_ENVIRONMENT", "TOPIC_SEARCH_RESULT", "TOPIC_SEARCH_TRACE", "TOPIC_TRAJECTORY",
-    "TOPIC_METRICS", "TOPIC_VERDICT", "TOPIC_TIMING", "TOPIC_END",
+    "TOPIC_METRICS", "TOPIC_VERDICT", "TOPIC_TIMING", "TOPIC_END", "TOPIC_SAMPLES",
     "SCHEMA_PREFIX", "SCHEMAS", "FLIGHT_TOPICS", "FLIGHT_SCHEMAS", "ALL_SCHEMAS", "schema_name", "parse_schema_name", "json_schema",
     "MESSAGE_ENCODING", "SCHEMA_ENCODING", "METADATA_RUN", "METADATA_CAMPAIGN", "TRACE_EVENTS_PER_MESSAGE",
 ]
 
 #: Version of the whole recording layout (entity tree + archive). Readers refuse newer ones.
-FORMAT_VERSION = 5
+FORMAT_VERSION = 6
 APPLICATION_ID = "uavplan"
 
 # --------------------------------------------------------------------------- time
@@ -191,6 +191,7 @@ TOPIC_CONFIG = "/run/config"
 TOPIC_ENVIRONMENT = "/run/environment"
 TOPIC_SEARCH_RESULT = "/search/result"
 TOPIC_SEARCH_TRACE = "/search/trace"
+TOPIC_SAMPLES = "/samples"
 TOPIC_TRAJECTORY = "/trajectory"
 TOPIC_METRICS = "/metrics"
 TOPIC_VERDICT = "/verdict"
@@ -200,7 +201,7 @@ TOPIC_END = "/run/end"
 #: Topics in the order a run writes them.
 TOPICS = (
     TOPIC_CONFIG, TOPIC_ENVIRONMENT, TOPIC_SEARCH_RESULT, TOPIC_SEARCH_TRACE,
-    TOPIC_TRAJECTORY, TOPIC_METRICS, TOPIC_VERDICT, TOPIC_TIMING, TOPIC_END,
+    TOPIC_SAMPLES, TOPIC_TRAJECTORY, TOPIC_METRICS, TOPIC_VERDICT, TOPIC_TIMING, TOPIC_END,
 )
 
 SCHEMA_PREFIX = "uavplan."
@@ -210,9 +211,10 @@ SCHEMAS: dict[str, tuple[str, int]] = {
     TOPIC_ENVIRONMENT: ("uavplan.Environment", 1),
     TOPIC_SEARCH_RESULT: ("uavplan.SearchResult", 1),
     TOPIC_SEARCH_TRACE: ("uavplan.SearchTracePart", 1),
+    TOPIC_SAMPLES: ("uavplan.Samples", 1),
     TOPIC_TRAJECTORY: ("uavplan.Trajectory", 2),
     TOPIC_METRICS: ("uavplan.ShapeMetrics", 1),
-    TOPIC_VERDICT: ("uavplan.Verdict", 1),
+    TOPIC_VERDICT: ("uavplan.Verdict", 2),
     TOPIC_TIMING: ("uavplan.RunTiming", 1),
     TOPIC_END: ("uavplan.RunEnd", 1),
 }
@@ -265,11 +267,37 @@ _DEFS: dict[str, Any] = {
              "additionalProperties": False},
         ],
     },
+    "arrays": {
+        "description": "Format 6: a tuple of numpy arrays of one dtype, packed: the dtype name, each array's "
+                       "shape, and the arrays' C-order little-endian bytes one after another, in base64.",
+        "type": "object",
+        "properties": {"$arrays": {
+            "type": "object",
+            "properties": {
+                "dtype": {"type": "string"},
+                "shapes": {"type": "array", "minItems": 1,
+                           "items": {"type": "array", "items": {"type": "integer", "minimum": 0}}},
+                "data": {"type": "string", "contentEncoding": "base64"},
+            },
+            "required": ["dtype", "shapes", "data"],
+            "additionalProperties": False,
+        }},
+        "required": ["$arrays"],
+        "additionalProperties": False,
+    },
+    "samples_ref": {
+        "description": "Format 6: a verdict's points, given as the number of one of its run's /samples sets "
+                       "(the set's points array, bit for bit).",
+        "type": "object",
+        "properties": {"$samples": {"type": "integer", "minimum": 0}},
+        "required": ["$samples"],
+        "additionalProperties": False,
+    },
     "value": {
         "description": (
             "Any value in uavlog's lossless JSON encoding (uavlog/codec.py): plain JSON, an ndarray "
-            "object, or one of the tagged objects $float, $scalar, $tuple, $bytes, $dict, "
-            "$dataclass (+ fields)."
+            "object, or one of the tagged objects $float, $scalar, $tuple, $arrays (format 6), $bytes, "
+            "$dict, $dataclass (+ fields), and in a verdict's points $samples (format 6)."
         ),
     },
     "dataclass": {
@@ -315,6 +343,14 @@ _BODIES: dict[str, dict[str, Any]] = {
                        "n_events": {"type": "integer"}, "columns": {"type": "object", "additionalProperties": _A}},
         "required": ["run_id", "part", "first_event", "n_events", "columns"],
     },
+    TOPIC_SAMPLES: {
+        "description": "Format 6: one of the run's sample sets, numbered 0, 1, ... in the order they are written: "
+                       "the sample points (m x 2 float64) of a distinct curve, stored once for every verdict whose "
+                       "points it is (a verdict's points field is then {\"$samples\": set}). Written before the "
+                       "/trajectory of the first approach whose verdicts use it, at that approach's final step.",
+        "properties": {"run_id": _RUN_ID, "set": {"type": "integer", "minimum": 0}, "points": _A},
+        "required": ["run_id", "set", "points"],
+    },
     TOPIC_TRAJECTORY: {
         "description": "One approach's planners.Trajectory (approach, path, pieces, fractions, iterations, "
                        "converged, history of AdaptiveStep, driver). v2 (format 3): the (approach, driver) "
@@ -333,10 +369,14 @@ _BODIES: dict[str, dict[str, Any]] = {
         "required": ["run_id", "index", "approach", "metrics"],
     },
     TOPIC_VERDICT: {
-        "description": "One planners.Verdict of one approach: (validator, safety) in Run's VERDICT_KEYS order.",
+        "description": "One planners.Verdict of one approach: (validator, safety) in Run's VERDICT_KEYS order. "
+                       "v2 (format 6): the verdict dataclass's points field may be a $samples reference to one of "
+                       "the run's /samples sets instead of an array.",
         "properties": {"run_id": _RUN_ID, "index": {"type": "integer"}, "approach": {"type": "string"},
                        "validator": {"type": "string", "enum": ["rounding", "exact"]},
-                       "safety": {"type": "boolean"}, "verdict": _V},
+                       "safety": {"type": "boolean"},
+                       "verdict": {"allOf": [{"$ref": "#/$defs/dataclass"}, {"properties": {"fields": {
+                           "properties": {"points": {"oneOf": [_A, {"$ref": "#/$defs/samples_ref"}]}}}}}]}},
         "required": ["run_id", "index", "approach", "validator", "safety", "verdict"],
     },
     TOPIC_TIMING: {
