@@ -228,6 +228,10 @@ class EncodedRun:
     messages: tuple[tuple[str, int, bytes], ...]
     metadata: dict[str, str]  # the run's description in its ``run`` record (no index or integrity fields)
     summary: dict[str, Any]
+    #: the CRC32 of the messages' payloads in order (the ``run`` record's ``messages_crc32``), computed where the
+    #: run was encoded so the writing process need not; ``None``: the writer computes it (a run with a view layer,
+    #: whose messages the writer stamps with their log time, or one read back from an archive)
+    crc: int | None = None
 
 
 def encode_run(run: Any, *, view: bool = False) -> EncodedRun:
@@ -252,7 +256,12 @@ def encode_run(run: Any, *, view: bool = False) -> EncodedRun:
             end["counts"][topic] = end["counts"].get(topic, 0) + 1
         out += extra
     out.append((end_topic, end_step, _dumps(end)))
-    return EncodedRun(run.run_id, tuple(out), meta, summary)
+    crc = None
+    if not view:
+        crc = 0
+        for _, _, data in out:
+            crc = zlib.crc32(data, crc)
+    return EncodedRun(run.run_id, tuple(out), meta, summary, crc)
 
 
 @contextlib.contextmanager
@@ -449,15 +458,23 @@ class ArchiveWriter(McapWriter):
     def _write_encoded(self, enc: "EncodedRun", index: int) -> None:
         try:
             crc = 0
+            given = enc.crc  # computed by the encoder when no message is stamped here (see EncodedRun.crc)
+            if given is not None and any(is_view_topic(t) for t, _, _ in enc.messages):
+                given = None
+            add = self._writer.add_message
+            sequence = self._sequence
             for topic, step, data in enc.messages:
                 t_ns = S.clock_ns(index, step)
                 if is_view_topic(topic):
                     data = stamp_view(topic, data, t_ns)
-                ch = self._channel(topic)
-                seq = self._sequence[ch]
-                self._sequence[ch] = seq + 1
-                self._writer.add_message(ch, log_time=t_ns, data=data, publish_time=t_ns, sequence=seq)
-                crc = zlib.crc32(data, crc)
+                ch = self._channels.get(topic) or self._channel(topic)
+                seq = sequence[ch]
+                sequence[ch] = seq + 1
+                add(ch, log_time=t_ns, data=data, publish_time=t_ns, sequence=seq)
+                if given is None:
+                    crc = zlib.crc32(data, crc)
+            if given is not None:
+                crc = given
             self._end_chunk()  # the run's messages reach the file before its metadata
             described = {k: v for k, v in enc.metadata.items() if k != "run_id" and k not in RUN_POSITION_FIELDS}
             self.add_metadata(S.METADATA_RUN, {

@@ -270,6 +270,10 @@ def run_campaign(
                 if progress is not None:
                     progress(prog)
         except Exception as exc:
+            if isinstance(exc.__cause__, KeyboardInterrupt):
+                # Ctrl-C inside a compiled kernel (one worker: the runs are computed here) reaches Python as a
+                # SystemError ("returned a result with an exception set") caused by the interrupt: an interrupt
+                raise KeyboardInterrupt from None
             raise CampaignError(f"campaign stopped after {prog.done} of {prog.total} runs: {exc}; "
                                 f"the archive {path} keeps every whole run (run_campaign(..., resume=True) "
                                 "continues it)", path=path, runs_done=prog.done, runs_total=prog.total,

@@ -32,7 +32,10 @@ def expected_counts(run) -> Counter:
     if run.search.trace is not None:
         n_trace = max(1, -(-len(run.search.trace) // S.TRACE_EVENTS_PER_MESSAGE))
     n_app = len(run.approaches)
+    # format 6: one /samples set per distinct sample array among the verdicts' points (bit for bit)
+    n_samples = len({v.points.tobytes() for a in run.approaches for v in a.verdicts.values()})
     return Counter({
+        S.TOPIC_SAMPLES: n_samples,
         S.TOPIC_CONFIG: 1, S.TOPIC_ENVIRONMENT: 1, S.TOPIC_SEARCH_RESULT: 1, S.TOPIC_SEARCH_TRACE: n_trace,
         S.TOPIC_TRAJECTORY: n_app, S.TOPIC_METRICS: n_app,
         S.TOPIC_VERDICT: sum(len(a.verdicts) for a in run.approaches), S.TOPIC_TIMING: 1, S.TOPIC_END: 1,
@@ -49,13 +52,14 @@ def test_every_channel_has_a_registered_versioned_json_schema(tmp_path, run50):
         for ch in summary.channels.values():
             assert ch.schema_id != 0, ch.topic
             sc = summary.schemas[ch.schema_id]
-            assert sc.name == S.schema_name(ch.topic) and sc.name.endswith(".v2" if ch.topic == S.TOPIC_TRAJECTORY else ".v1")
+            assert sc.name == S.schema_name(ch.topic) and sc.name.endswith(
+                ".v2" if ch.topic in (S.TOPIC_TRAJECTORY, S.TOPIC_VERDICT) else ".v1")
             assert sc.encoding == "jsonschema" and ch.message_encoding == "json"
             doc = json.loads(sc.data)
             assert doc["$schema"].startswith("https://json-schema.org/") and "run_id" in doc["required"]
         header = reader.get_header()
-        assert header.library.startswith("uavlog/format-5") and S.FORMAT_VERSION == 5
-        assert {ch.metadata["format_version"] for ch in summary.channels.values()} == {"5"}
+        assert header.library.startswith("uavlog/format-6") and S.FORMAT_VERSION == 6
+        assert {ch.metadata["format_version"] for ch in summary.channels.values()} == {"6"}
         assert all(ci.compression == "zstd" for ci in summary.chunk_indexes)
         metas = list(reader.iter_metadata())
     assert [m.name for m in metas] == ["run"]

@@ -18,6 +18,7 @@ from planners.campaign_items import CampaignConfig, items, reproduce_run
 import uavlog
 from uavlog import list_runs, read_runs
 from uavlog.archive import encode_run
+from uavlog.integrity import check_archive
 from uavlog.campaign_runner import run_campaign
 from uavlog.report import campaign_report, write_report
 
@@ -75,6 +76,9 @@ def test_one_and_two_workers_give_identical_runs(small_archive, tmp_path):
     two = tmp_path / "two.mcap"
     run_campaign(CampaignConfig(**SMALL), two, workers=2)
     assert payloads(two) == payloads(small_archive)
+    for p in (small_archive, two):  # each run's record holds the CRC its worker computed: it must be its messages'
+        res = check_archive(p)
+        assert res.ok and res.runs_verified == 12
 
 
 def test_dask_local_cluster_gives_identical_runs(small_archive, tmp_path):

@@ -2,7 +2,9 @@
 
 from __future__ import annotations
 
+import base64
 import hashlib
+import importlib.util
 import json
 from collections import Counter
 from pathlib import Path
@@ -22,6 +24,17 @@ from uavlog.mcapfile import MAGIC, RecordWalker, Short, read_tail
 from .conftest import unreachable_run
 
 DATA = Path(__file__).resolve().parents[1] / "data" / "format1"
+
+
+def _fixture_digest():
+    """``run_digest`` of the script that made the format-5 fixture's expected values (tests/data/format5)."""
+    spec = importlib.util.spec_from_file_location("make_expected_f5", DATA.parent / "format5" / "make_expected.py")
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return mod.run_digest
+
+
+run_digest = _fixture_digest()
 
 
 def _tiny(seed: int):
@@ -156,7 +169,7 @@ def _digest(messages) -> str:
 
 
 #: How formats 1 and 2 named each label's (approach, driver) pair (their approach names).
-OLD_LABELS = {"bezier1": ("bezier1", None), "adaptive": ("adaptive", "rounding"),
+OLD_LABELS = {"bezier1": ("bezier1", None), "bezier4": ("bezier4", None), "adaptive": ("adaptive", "rounding"),
               "adaptive_corner": ("adaptive_corner", "rounding"), "adaptive_corner_exact": ("adaptive_corner", "exact")}
 
 
@@ -186,11 +199,67 @@ def _as_written_now(topic: str, data: bytes) -> bytes:
     return json.dumps(up(body), separators=(",", ":"), allow_nan=False).encode()
 
 
-@pytest.mark.parametrize("fmt", [1, 2, 3])
+def _b64_bytes(arr: dict) -> bytes:
+    return base64.b64decode(arr["data"])
+
+
+def _is_array(v) -> bool:
+    return isinstance(v, dict) and set(v) == {"dtype", "shape", "data"}
+
+
+def _as_format6(messages: list[tuple[str, bytes]]) -> list[tuple[str, bytes]]:
+    """A run's format-3..5 messages as format 6 writes them, spelled out by hand: every tuple of arrays of
+    one dtype packed into one `$arrays` blob, each distinct verdict `points` array moved into a `/samples`
+    set (numbered in order of first use, written before the `/trajectory` of the approach that first uses
+    it) and replaced by `{"$samples": k}`, and the end marker counting the `/samples` messages."""
+    def pack(v):
+        if isinstance(v, dict):
+            if set(v) == {"$tuple"} and v["$tuple"] and all(_is_array(x) for x in v["$tuple"]) \
+                    and len({x["dtype"] for x in v["$tuple"]}) == 1:
+                items = v["$tuple"]
+                return {"$arrays": {"dtype": items[0]["dtype"], "shapes": [x["shape"] for x in items],
+                                    "data": base64.b64encode(b"".join(_b64_bytes(x) for x in items)).decode()}}
+            return {k: pack(x) for k, x in v.items()}
+        return [pack(x) for x in v] if isinstance(v, list) else v
+
+    dumps = lambda b: json.dumps(b, separators=(",", ":"), ensure_ascii=False, allow_nan=False).encode()  # noqa: E731
+    sets: list[tuple[str, list, bytes]] = []
+    out, pending, held = [], [], None  # the approach's /samples messages go before its /trajectory
+    for topic, data in messages:
+        body = pack(json.loads(data))
+        if topic == S.TOPIC_VERDICT:
+            pts = body["verdict"]["fields"]["points"]
+            key = (pts["dtype"], pts["shape"], _b64_bytes(pts))
+            if key not in sets:
+                sets.append(key)
+                pending.append((S.TOPIC_SAMPLES, dumps({"run_id": body["run_id"], "set": len(sets) - 1,
+                                                        "points": pts})))
+            body["verdict"]["fields"]["points"] = {"$samples": sets.index(key)}
+        elif topic == S.TOPIC_END and sets:
+            counts = body["counts"]
+            keys = list(counts)
+            at = keys.index(S.TOPIC_TRAJECTORY)
+            body["counts"] = {**{k: counts[k] for k in keys[:at]}, S.TOPIC_SAMPLES: len(sets),
+                              **{k: counts[k] for k in keys[at:]}}
+        if topic == S.TOPIC_TRAJECTORY or topic == S.TOPIC_TIMING:  # a new approach (or none): flush the last
+            if held is not None:
+                out += pending + held
+                pending, held = [], None
+        if topic in (S.TOPIC_TRAJECTORY, S.TOPIC_METRICS, S.TOPIC_VERDICT):
+            held = (held or []) + [(topic, dumps(body))]
+        else:
+            out.append((topic, dumps(body)))
+    assert held is None and not pending
+    return out
+
+
+@pytest.mark.parametrize("fmt", [1, 2, 3, 5])
 def test_old_archives_read_as_their_writer_read_them(fmt):
-    """The fixtures written by the format-1, 2 and 3 code read to the same runs, as that code's reader
-    read them; re-encoding a run gives back the archived messages, up to what later formats changed
-    (format 3's messages are today's: only the clock, which lives outside the payloads, changed since)."""
+    """The fixtures written by the format-1, 2, 3 and 5 code read to the same runs, as that code's reader
+    read them; re-encoding a run gives back the archived messages, up to what later formats changed,
+    spelled out by hand (format 3's payloads were format 5's: only the clock, which lives outside the
+    payloads, changed; format 6 packs tuples of arrays and stores the verdicts' points once, see
+    :func:`_as_format6`)."""
     data = DATA.parent / f"format{fmt}"
     path = data / "campaign.mcap"
     want = json.loads((data / "campaign.expected.json").read_text())
@@ -203,7 +272,10 @@ def test_old_archives_read_as_their_writer_read_them(fmt):
         meta = {k: v for k, v in w["metadata"].items() if k not in ("run_index", "format_version")}
         assert enc.metadata == meta
         again = [(t, d) for t, _, d in encode_run(run).messages]
-        assert again == ([(t, _as_written_now(t, d)) for t, d in archived] if fmt < 3 else archived), run.run_id
+        assert again == _as_format6([(t, _as_written_now(t, d)) for t, d in archived] if fmt < 3 else archived), \
+            run.run_id
+        if "run_sha256" in w:  # format 5 on: the whole decoded run, as that format's reader decoded it
+            assert run_digest(run) == w["run_sha256"], run.run_id
         assert run.search.found == w["found"] and run.search.length == w["path_length"]
         assert {a.trajectory.label: a.verdicts[("rounding", True)].ok for a in run.approaches} == w["rounding_safety"]
         assert [(a.trajectory.approach, a.trajectory.driver) for a in run.approaches] == [
@@ -222,10 +294,14 @@ def test_old_archives_read_as_their_writer_read_them(fmt):
     pairs = tuple(OLD_LABELS[a] for a in archived) if fmt < 3 else tuple(tuple(p) for p in archived)
     assert read_campaign_config(path).approaches == pairs
     res = check_archive(path)
-    assert res.ok and res.format_version == fmt and res.complete and res.runs_verified == 3 and res.truncated is None
-    with open(path, "rb") as f:  # formats 1-3 keep their clock: 1970, 1 µs a step, 1000 s a run
+    assert res.ok and res.format_version == fmt and res.complete and res.runs_verified == len(want["runs"])
+    assert res.truncated is None
+    with open(path, "rb") as f:  # formats 1-3 keep their clock: 1970, 1 µs a step, 1000 s a run; later ones 2021
         times = [m.log_time for _, _, m in make_reader(f).iter_messages(log_time_order=False)]
-    assert max(times) < 3 * 10**12 and S.clock_of(fmt).ns(2, 7) == 2 * 10**12 + 7 * 10**3
+    if fmt <= 3:
+        assert max(times) < 3 * 10**12 and S.clock_of(fmt).ns(2, 7) == 2 * 10**12 + 7 * 10**3
+    else:
+        assert min(times) == S.CLOCK_EPOCH_NS and max(times) < S.clock_ns(len(want["runs"]), 0)
     assert bool(res.notes) == (fmt == 1) and (fmt != 1 or "format 1" in res.notes[0])
 
 
