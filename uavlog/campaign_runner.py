@@ -136,8 +136,12 @@ def _orphan_guard(parent: int) -> None:
 
     An orphaned worker would otherwise finish its item and die on the broken result pipe
     with a BrokenPipeError traceback. On Linux the kernel kills it when its parent dies;
-    elsewhere a thread watches the parent's pid.
+    elsewhere a thread watches the parent's pid. The kernel closes a dying parent's end of the result
+    pipe before it sends that signal, so a worker writing its result in between would get EPIPE:
+    SIGPIPE's default action (Python ignores it) ends the worker there, silently, too.
     """
+    if hasattr(signal, "SIGPIPE"):
+        signal.signal(signal.SIGPIPE, signal.SIG_DFL)
     if _parent_death_signal(signal.SIGKILL):
         if os.getppid() != parent:  # the parent died before the signal was armed
             os._exit(0)
