@@ -34,7 +34,7 @@ from mcap.records import Channel, Chunk, ChunkIndex, Header, Message, Metadata, 
 from mcap.writer import CompressionType, Writer
 
 from . import schema as S
-from .codec import SAMPLES_TAG, CodecError, decode, encode, encode_array, encode_dataclass
+from .codec import SAMPLES_TAG, CodecError, decode, encode, encode_array, encode_dataclass, shared_values
 from .errors import ArchiveError, CorruptArchive, TruncatedArchive, TruncatedArchiveWarning
 from .foxglove_view import VIEW_ENCODING, is_view_topic
 from .foxglove_view import stamp as stamp_view
@@ -89,7 +89,8 @@ def run_messages(run: Any) -> list[tuple[str, int, dict[str, Any]]]:
     raises :class:`ArchiveError` without leaving half a run in the file.
     """
     try:
-        return _run_messages(run)
+        with shared_values():  # the approaches share curves' verdicts, metrics and pieces: each encoded once
+            return _run_messages(run)
     except CodecError as exc:
         raise ArchiveError(f"run {getattr(run, 'run_id', '?')}: {exc}") from None
 
@@ -143,16 +144,20 @@ def _run_messages(run: Any) -> list[tuple[str, int, dict[str, Any]]]:
     sr["has_trace"] = tr is not None
     out.append((S.TOPIC_SEARCH_RESULT, lay.found_step, sr))
     samples = _SampleSets(rid)
+    encoded_verdicts: dict[int, tuple[Any, dict[str, Any]]] = {}  # a verdict object shared by approaches: once
     for i, (rec, steps) in enumerate(zip(run.approaches, lay.approaches)):
         name = rec.trajectory.label
         verdicts = []
         for key, verdict in rec.verdicts.items():
             if not (isinstance(key, tuple) and len(key) == 2 and isinstance(key[0], str) and isinstance(key[1], bool)):
                 raise ArchiveError(f"run {rid}: verdict key {key!r} is not a (validator, safety) pair")
-            ref = samples.ref(verdict.points, out, steps.final)  # format 6: the points once per distinct curve
+            hit = encoded_verdicts.get(id(verdict))
+            if hit is None or hit[0] is not verdict:
+                ref = samples.ref(verdict.points, out, steps.final)  # format 6: the points once per distinct curve
+                hit = encoded_verdicts[id(verdict)] = (verdict, encode_dataclass(verdict, {"points": ref}))
             verdicts.append((S.TOPIC_VERDICT, steps.final, {
                 "run_id": rid, "index": i, "approach": name, "validator": key[0], "safety": key[1],
-                "verdict": encode_dataclass(verdict, {"points": ref})}))
+                "verdict": hit[1]}))
         body = {"run_id": rid, "index": i, "approach": name, "driver": rec.trajectory.driver,
                 "trajectory": encode(rec.trajectory)}
         extra = _extra(rec, _APPROACH_FIELDS)

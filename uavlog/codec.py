@@ -36,6 +36,8 @@ arbitrary code. A class that moved keeps reading under its old path
 from __future__ import annotations
 
 import base64
+import contextlib
+import contextvars
 from binascii import b2a_base64
 import dataclasses
 import importlib
@@ -46,7 +48,7 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["CodecError", "encode", "encode_dataclass", "decode", "encode_array", "decode_array", "trust_module",
+__all__ = ["CodecError", "encode", "encode_dataclass", "shared_values", "decode", "encode_array", "decode_array", "trust_module",
            "ARRAY_KEYS", "MOVED_CLASSES", "strict_json", "SAMPLES_TAG"]
 
 ARRAY_KEYS = frozenset(("dtype", "shape", "data"))
@@ -220,15 +222,40 @@ def _dataclass_info(cls: type) -> tuple[str, str, tuple[str, ...]]:
     return info
 
 
+#: Within :func:`shared_values`: id -> (object, its JSON form) of the tuples and dataclass instances encoded
+_MEMO: contextvars.ContextVar[dict[int, tuple[Any, Any]] | None] = contextvars.ContextVar("uavlog_codec_memo",
+                                                                                         default=None)
+
+
+@contextlib.contextmanager
+def shared_values():
+    """Within the block, :func:`encode` encodes each tuple and dataclass *object* once and hands out the same
+    JSON form for it again (the objects must not change meanwhile): a run's approaches share their curves'
+    verdicts, metrics and pieces as objects. The output is the same as without it. Per thread (a context var)."""
+    token = _MEMO.set({})
+    try:
+        yield
+    finally:
+        _MEMO.reset(token)
+
+
 def encode_dataclass(value: Any, replace: dict[str, Any] | None = None) -> dict[str, Any]:
     """The ``$dataclass`` object of a dataclass instance; ``replace`` gives some fields' JSON forms ready-made
     (those fields are not encoded: a verdict's ``points`` as a ``$samples`` reference, say)."""
+    memo = None if replace else _MEMO.get()
+    if memo is not None:
+        hit = memo.get(id(value))
+        if hit is not None and hit[0] is value:
+            return hit[1]
     _, name, names = _dataclass_info(type(value))
     if replace:
         fields = {n: replace[n] if n in replace else encode(getattr(value, n)) for n in names}
     else:
         fields = {n: encode(getattr(value, n)) for n in names}
-    return {"$dataclass": name, "fields": fields}
+    out = {"$dataclass": name, "fields": fields}
+    if memo is not None:
+        memo[id(value)] = (value, out)
+    return out
 
 
 def _same(v: Any) -> Any:
@@ -240,9 +267,15 @@ def _encode_list(v: list) -> list:
 
 
 def _encode_tuple(v: tuple) -> dict[str, Any]:
-    if _packable(v):
-        return _encode_arrays(v)
-    return {"$tuple": [encode(x) for x in v]}
+    memo = _MEMO.get()
+    if memo is not None:
+        hit = memo.get(id(v))
+        if hit is not None and hit[0] is v:
+            return hit[1]
+    out = _encode_arrays(v) if _packable(v) else {"$tuple": [encode(x) for x in v]}
+    if memo is not None:
+        memo[id(v)] = (v, out)
+    return out
 
 
 def _encode_dict(value: dict) -> dict[str, Any]:
