@@ -67,8 +67,62 @@ class RunNotFound(ArchiveError, KeyError):
         return str(self.args[0]) if self.args else ""
 
 
+_JSON = json.JSONEncoder(separators=(",", ":"), ensure_ascii=False, allow_nan=False)
+
+
 def _dumps(body: dict[str, Any]) -> bytes:
-    return json.dumps(body, separators=(",", ":"), ensure_ascii=False, allow_nan=False).encode("utf-8")
+    return _JSON.encode(body).encode("utf-8")
+
+
+_ARRAY_ORDER = ["dtype", "shape", "data"]
+
+
+def _array_json(obj: Any) -> bytes | None:
+    """The JSON text of an array object as :func:`_dumps` would write it, without scanning its base64 for
+    characters to escape (there are none); ``None`` if ``obj`` is not an array object of that exact form."""
+    if type(obj) is not dict or list(obj) != _ARRAY_ORDER:
+        return None
+    name, shape, data = obj["dtype"], obj["shape"], obj["data"]
+    if type(name) is not str or not name.isalnum() or not name.isascii() or type(data) is not str \
+            or type(shape) is not list or not all(type(n) is int for n in shape):
+        return None
+    return b'{"dtype":"%s","shape":[%s],"data":"%s"}' % (name.encode(), ",".join(map(str, shape)).encode(),
+                                                         data.encode("ascii"))
+
+
+#: Top-level fields whose value (a verdict's, a metrics' dataclass object) is often shared by a run's messages:
+#: written once per run and the text reused.
+_SHARED_FIELDS = {S.TOPIC_VERDICT: "verdict", S.TOPIC_METRICS: "metrics"}
+
+
+def _dumps_message(topic: str, body: dict[str, Any], shared: dict[int, tuple[Any, bytes]]) -> bytes:
+    """``_dumps(body)``, byte for byte, built in parts: an array field is written without a scan of its base64,
+    and the shared field of a verdict or metrics message (one object for every approach with that curve, see
+    :func:`uavlog.codec.shared_values`) is written once per run (``shared``: id -> (object, its text))."""
+    key = _SHARED_FIELDS.get(topic)
+    parts: list[bytes] = []
+    plain: dict[str, Any] = {}
+    for k, v in body.items():
+        raw = None
+        if k == key:
+            hit = shared.get(id(v))
+            if hit is None or hit[0] is not v:
+                hit = shared[id(v)] = (v, _dumps(v))
+            raw = hit[1]
+        elif type(v) is dict and "data" in v:
+            raw = _array_json(v)
+        if raw is None:
+            plain[k] = v
+            continue
+        if plain:
+            parts.append(_dumps(plain)[1:-1])
+            plain = {}
+        parts.append(_dumps(k) + b":" + raw)  # "key":value
+    if not parts:
+        return _dumps(body)
+    if plain:
+        parts.append(_dumps(plain)[1:-1])
+    return b"{" + b",".join(parts) + b"}"
 
 
 def _library() -> str:
@@ -251,7 +305,8 @@ def encode_run(run: Any, *, view: bool = False) -> EncodedRun:
         "found": bool(run.search.found),
         "rounding_safety": {a.trajectory.label: bool(a.verdicts[("rounding", True)].ok) for a in run.approaches},
     }
-    out = [(t, step, _dumps(body)) for t, step, body in msgs[:-1]]
+    shared: dict[int, tuple[Any, bytes]] = {}
+    out = [(t, step, _dumps_message(t, body, shared)) for t, step, body in msgs[:-1]]
     end_topic, end_step, end = msgs[-1]
     if view:
         from .foxglove_view import view_messages
