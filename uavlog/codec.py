@@ -18,7 +18,7 @@ numpy scalar              ``{"$scalar": <array object of shape []>}``
 tuple of arrays, all of   ``{"$arrays": {"dtype": "float64", "shapes": [[3, 2], [2, 2]], "data": "<base64>"}}``
 one dtype (format 6)      (``data``: the arrays' C-order little-endian bytes, one after another)
 a run's sample points     ``{"$samples": k}``: a verdict's ``points``, the ``k``-th ``/samples`` set of its
-(format 6)                run; decodes only where the reader passes the run's sets (``decode(obj, samples=...)``)
+(format 6)                run; the run's reader resolves it (:func:`decode_dataclass`), :func:`decode` refuses it
 ``bytes``                 ``{"$bytes": "<base64>"}``
 dataclass instance        ``{"$dataclass": "planners.bezier.Trajectory", "fields": {...}}``
                           (the ``init`` fields only; the rest is derived by the class)
@@ -48,8 +48,8 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["CodecError", "encode", "encode_dataclass", "shared_values", "decode", "encode_array", "decode_array", "trust_module",
-           "ARRAY_KEYS", "MOVED_CLASSES", "strict_json", "SAMPLES_TAG"]
+__all__ = ["CodecError", "encode", "encode_dataclass", "shared_values", "decode", "decode_dataclass", "encode_array",
+           "decode_array", "trust_module", "ARRAY_KEYS", "MOVED_CLASSES", "strict_json", "SAMPLES_TAG"]
 
 ARRAY_KEYS = frozenset(("dtype", "shape", "data"))
 _CANONICAL_NAN = struct.pack("<d", float("nan"))
@@ -324,16 +324,17 @@ def _encode_other(value: Any) -> Any:
     raise CodecError(f"cannot archive a value of type {type(value).__module__}.{type(value).__qualname__}")
 
 
-def decode(obj: Any, samples: dict[int, np.ndarray] | None = None) -> Any:
+def decode(obj: Any) -> Any:
     """The value :func:`encode` was given; raises :class:`CodecError` on malformed input.
 
-    ``samples``: the run's sample sets (format 6), by number, which ``$samples`` references
-    name; without them a reference is an error.
+    A ``$samples`` reference (format 6) is an error here: only a verdict's ``points`` refer to one
+    of a run's sample sets, and the run's reader resolves it (:func:`decode_dataclass` with
+    ``replace``).
     """
     if obj is None or isinstance(obj, (bool, str, int, float)):
         return obj
     if isinstance(obj, list):
-        return [decode(v, samples) for v in obj]
+        return [decode(v) for v in obj]
     if not isinstance(obj, dict):
         raise CodecError(f"unexpected JSON value {_short(obj)}")
     if len(obj) == 3 and "data" in obj and "dtype" in obj and "shape" in obj:
@@ -344,13 +345,14 @@ def decode(obj: Any, samples: dict[int, np.ndarray] | None = None) -> Any:
         if tag == "$arrays":
             return _decode_arrays(v)
         if tag == SAMPLES_TAG:
-            return _resolve_samples(v, samples)
+            raise CodecError(f"a {SAMPLES_TAG} reference ({_short(v)}) where none may be: only a verdict's points "
+                             "refer to one of its run's sample sets")
         if tag == "$float":
             return _decode_float(v)
         if tag == "$tuple":
             if not isinstance(v, list):
                 raise CodecError("$tuple needs a list")
-            return tuple(decode(x, samples) for x in v)
+            return tuple(decode(x) for x in v)
         if tag == "$scalar":
             arr = decode_array(v)
             if arr.shape != ():
@@ -359,23 +361,22 @@ def decode(obj: Any, samples: dict[int, np.ndarray] | None = None) -> Any:
         if tag == "$dict":
             if not isinstance(v, list) or not all(isinstance(p, list) and len(p) == 2 for p in v):
                 raise CodecError("$dict needs a list of [key, value] pairs")
-            return {_hashable(decode(k, samples)): decode(x, samples) for k, x in v}
+            return {_hashable(decode(k)): decode(x) for k, x in v}
         if tag == "$bytes":
             return base64.b64decode(v, validate=True)
     if len(obj) == 2 and "$dataclass" in obj and "fields" in obj:
-        return _decode_dataclass(obj["$dataclass"], obj["fields"], samples)
+        return _decode_dataclass(obj["$dataclass"], obj["fields"])
     if any(k.startswith("$") for k in obj):
         raise CodecError(f"unknown tagged value with keys {sorted(obj)}")
-    return {k: decode(v, samples) for k, v in obj.items()}
+    return {k: decode(v) for k, v in obj.items()}
 
 
-def _resolve_samples(k: Any, samples: dict[int, np.ndarray] | None) -> np.ndarray:
-    if samples is None:
-        raise CodecError(f"a {SAMPLES_TAG} reference ({_short(k)}) outside a run's verdicts: nothing to resolve it to")
-    if type(k) is not int or k not in samples:
-        raise CodecError(f"a {SAMPLES_TAG} reference to sample set {_short(k)}, which the run does not have "
-                         f"(it has {len(samples)}: {sorted(samples)[:10]})")
-    return samples[k]
+def decode_dataclass(obj: Any, replace: dict[str, Any] | None = None) -> Any:
+    """The dataclass instance of a ``$dataclass`` object; ``replace`` gives some fields' values ready-made
+    (their JSON is not decoded: a verdict's ``points``, resolved from its ``$samples`` reference)."""
+    if not (isinstance(obj, dict) and set(obj) == {"$dataclass", "fields"}):
+        raise CodecError(f"expected a $dataclass object, got {_short(obj)}")
+    return _decode_dataclass(obj["$dataclass"], obj["fields"], replace)
 
 
 def _hashable(k: Any) -> Any:
@@ -410,7 +411,7 @@ def resolve_class(name: str) -> type:
     return cls
 
 
-def _decode_dataclass(name: Any, fields: Any, samples: dict[int, np.ndarray] | None = None) -> Any:
+def _decode_dataclass(name: Any, fields: Any, replace: dict[str, Any] | None = None) -> Any:
     cls = resolve_class(name)
     if not isinstance(fields, dict):
         raise CodecError(f"{name}: fields must be an object")
@@ -420,7 +421,10 @@ def _decode_dataclass(name: Any, fields: Any, samples: dict[int, np.ndarray] | N
         raise CodecError(
             f"{name} has no field(s) {sorted(unknown)}: the archive was written by another version of {cls.__module__}"
         )
-    kwargs = {k: decode(v, samples) for k, v in fields.items()}
+    if replace:
+        kwargs = {k: replace[k] if k in replace else decode(v) for k, v in fields.items()}
+    else:
+        kwargs = {k: decode(v) for k, v in fields.items()}
     try:
         return cls(**kwargs)
     except Exception as exc:

@@ -10,7 +10,7 @@ from typing import Any
 import numpy as np
 
 from . import schema as S
-from .codec import SAMPLES_TAG, CodecError, decode, decode_array
+from .codec import SAMPLES_TAG, CodecError, decode, decode_array, decode_dataclass
 from .errors import ArchiveError
 from .foxglove_view import is_view_topic
 
@@ -64,10 +64,12 @@ class RunBuilder:
         except Exception as exc:  # a record class refused the decoded values, or a part is missing
             raise self._fail(f"{what}: {type(exc).__name__}: {exc}") from None
 
-    def _sample_shapes(self) -> dict[int, list[Any]]:
-        """The run's sample sets (format 6) by number: each one's array object, checked to be an m x 2 float64
-        array, the sets numbered 0, 1, ... in order."""
-        sets: dict[int, Any] = {}
+    def _sample_sets(self) -> dict[int, dict[str, Any]]:
+        """The run's sample sets (format 6) by number, as array objects, after checking that they are numbered
+        0, 1, ... in order, that each is an m x 2 float64 array, and that every verdict whose points refer to
+        one names a set of this run with as many points as the verdict classifies: ArchiveError otherwise,
+        never a run with wrong points."""
+        sets: dict[int, dict[str, Any]] = {}
         for m in self.msgs[S.TOPIC_SAMPLES]:
             k, pts = m.get("set"), m.get("points")
             if k != len(sets) or type(k) is not int:
@@ -76,40 +78,37 @@ class RunBuilder:
                     or len(pts["shape"]) != 2 or pts["shape"][1] != 2:
                 raise self._fail(f"/samples set {k} is not an m x 2 float64 array: {str(pts)[:80]}")
             sets[k] = pts
+        for m in self.msgs[S.TOPIC_VERDICT]:
+            self._samples_ref(m, sets)
         return sets
 
-    def _check_samples_ref(self, m: dict[str, Any], sets: dict[int, Any]) -> None:
-        """A verdict message whose points refer to a sample set must name one the run has, of as many points
-        as the verdict classifies (its ``point_classes``); ArchiveError otherwise, never a silently wrong run."""
+    def _samples_ref(self, m: dict[str, Any], sets: dict[int, dict[str, Any]]) -> int | None:
+        """The sample set a verdict message's points refer to (checked, see :meth:`_sample_sets`), or ``None``
+        when its points are an array."""
         f = m["verdict"]["fields"]
-        ref = f.get("points")
-        if not (isinstance(ref, dict) and SAMPLES_TAG in ref):
-            return
-        k = ref[SAMPLES_TAG]
         what = f"the {m.get('validator')}/{'safety' if m.get('safety') else 'no_safety'} verdict of approach " \
                f"{m.get('index')} ({m.get('approach')})"
+        for name, v in f.items():
+            if name != "points" and isinstance(v, dict) and SAMPLES_TAG in v:
+                raise self._fail(f"{what} has a {SAMPLES_TAG} reference in its {name} field, where none may be: "
+                                 "only a verdict's points refer to one of its run's sample sets")
+        ref = f.get("points")
+        if not (isinstance(ref, dict) and SAMPLES_TAG in ref):
+            return None
+        k = ref[SAMPLES_TAG]
         if len(ref) != 1 or type(k) is not int or k not in sets:
             raise self._fail(f"{what} refers to sample set {k!r}, which the run does not have "
                              f"(it has {len(sets)} /samples set(s))")
         pc = f.get("point_classes")
-        n = pc.get("shape", [None])[0] if isinstance(pc, dict) and isinstance(pc.get("shape"), list) and pc["shape"] \
-            else None
+        n = pc["shape"][0] if isinstance(pc, dict) and isinstance(pc.get("shape"), list) and pc["shape"] else None
         if n != sets[k]["shape"][0]:
             raise self._fail(f"{what} refers to sample set {k} of {sets[k]['shape'][0]} points, but classifies "
                              f"{n} point(s): a mismatched reference")
-
-    def _samples(self) -> dict[int, Any]:
-        """The run's sample sets, decoded (each verdict that refers to one was checked against it)."""
-        sets = self._sample_shapes()
-        for m in self.msgs[S.TOPIC_VERDICT]:
-            self._check_samples_ref(m, sets)
-        return {k: decode_array(v) for k, v in sets.items()}
+        return k
 
     def _facts_view(self) -> Any:
         ns = SimpleNamespace
-        sets = self._sample_shapes()  # check: every sample reference resolves (the view itself needs no points)
-        for m in self.msgs[S.TOPIC_VERDICT]:
-            self._check_samples_ref(m, sets)
+        self._sample_sets()  # check: every sample reference resolves (the view itself needs no points)
         cfg = self._one(S.TOPIC_CONFIG)
         env_b = self._one(S.TOPIC_ENVIRONMENT)
         sr = self._one(S.TOPIC_SEARCH_RESULT)
@@ -182,10 +181,13 @@ class RunBuilder:
         names = cfg["approaches"]
         trajs = {m["index"]: m for m in self.msgs[S.TOPIC_TRAJECTORY]}
         mets = {m["index"]: m for m in self.msgs[S.TOPIC_METRICS]}
-        samples = self._samples()
+        sets = self._sample_sets()
+        samples = {k: decode_array(v) for k, v in sets.items()}
         verdicts: dict[int, dict[tuple[str, bool], Any]] = {}
         for m in self.msgs[S.TOPIC_VERDICT]:
-            verdicts.setdefault(m["index"], {})[(m["validator"], m["safety"])] = decode(m["verdict"], samples)
+            k = self._samples_ref(m, sets)
+            v = decode(m["verdict"]) if k is None else decode_dataclass(m["verdict"], {"points": samples[k]})
+            verdicts.setdefault(m["index"], {})[(m["validator"], m["safety"])] = v
         approaches = []
         for i, name in enumerate(names):
             if i not in trajs or i not in mets:

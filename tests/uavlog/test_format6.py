@@ -20,8 +20,8 @@ from uavlog.codec import CodecError, decode, encode
 from uavlog.integrity import check_archive
 
 
-def _json_round_trip(v, samples=None):
-    return decode(json.loads(json.dumps(encode(v), allow_nan=False)), samples)
+def _json_round_trip(v):
+    return decode(json.loads(json.dumps(encode(v), allow_nan=False)))
 
 
 # ------------------------------------------------------------------------- $arrays
@@ -94,15 +94,26 @@ def test_malformed_packed_arrays_raise(bad):
 
 
 # ------------------------------------------------------------------------- $samples
-def test_a_samples_reference_resolves_only_to_a_set_the_run_has():
-    sets = {0: np.zeros((2, 2)), 1: np.ones((3, 2))}
-    assert decode({"$samples": 1}, sets) is sets[1]
-    assert decode([{"$samples": 0}], sets)[0] is sets[0]
-    for bad in ({"$samples": 2}, {"$samples": "0"}, {"$samples": True}, {"$samples": -1}):
-        with pytest.raises(CodecError, match="sample set"):
-            decode(bad, sets)
-    with pytest.raises(CodecError, match="outside a run"):
-        decode({"$samples": 0})
+def test_the_codec_refuses_a_samples_reference_and_decodes_a_dataclass_with_fields_given():
+    """Only a run's reader resolves a reference (a verdict's points): decode() alone refuses one anywhere."""
+    for bad in ({"$samples": 0}, [{"$samples": 1}], {"$tuple": [{"$samples": 0}]}):
+        with pytest.raises(CodecError, match="only a verdict's points"):
+            decode(bad)
+    from uavlog.codec import decode_dataclass, encode_dataclass
+
+    from planners.validate import Verdict
+
+    v = Verdict("rounding", True, True, np.ones((3, 2)), np.zeros(3, np.uint8), float("nan"), np.zeros((0, 2)),
+                np.zeros((0, 3)))
+    obj = json.loads(json.dumps(encode_dataclass(v, {"points": {"$samples": 4}})))
+    assert obj["fields"]["points"] == {"$samples": 4}
+    pts = np.arange(6.0).reshape(3, 2)
+    back = decode_dataclass(obj, {"points": pts})
+    assert type(back) is Verdict and back.points.tobytes() == pts.tobytes() and back.ok is True
+    with pytest.raises(CodecError):
+        decode(obj)
+    with pytest.raises(CodecError, match="expected a \\$dataclass object"):
+        decode_dataclass({"fields": {}})
 
 
 # ------------------------------------------------------------------------- runs
@@ -203,6 +214,7 @@ def _first_verdict(edit_fields):
         data=base64.b64encode(base64.b64decode(f["point_classes"]["data"])[:-1]).decode())),
      "a mismatched reference"),
     (lambda t, b: b.update(set=1) if t == S.TOPIC_SAMPLES and b["set"] == 0 else None, "numbered 1, expected set 0"),
+    (_first_verdict(lambda f: f.update(contacts={"$samples": 0})), "where none may be"),
     (lambda t, b: b["points"].update(dtype="float32") if t == S.TOPIC_SAMPLES else None, "not an m x 2 float64"),
 ])
 def test_a_bad_sample_reference_is_a_clear_error_never_a_wrong_run(run30, tmp_path, edit, says):
@@ -254,3 +266,42 @@ def test_messages_written_in_parts_are_the_bytes_json_dumps_writes(run30):
     not_quite = {"run_id": "r", "points": {"shape": [1], "dtype": "float64", "data": "AAAAAAAAAAA="}}  # key order
     assert _dumps_message(S.TOPIC_SAMPLES, not_quite, {}) == dumps(not_quite)
     assert _dumps_message(S.TOPIC_SAMPLES, {"run_id": "r"}, {}) == dumps({"run_id": "r"})
+
+
+def test_resuming_a_format5_campaign_keeps_its_runs_bytes_and_reads_back(tmp_path):
+    """A campaign resumed from a format-5 archive copies its whole runs' message bytes (arrays spelled out, no
+    /samples) into the format-6 archive, where they read as before beside the runs computed in format 6."""
+    from pathlib import Path
+
+    from planners.campaign_items import CampaignConfig
+    from uavlog.campaign_runner import run_campaign
+
+    data = Path(__file__).resolve().parents[1] / "data" / "format5"
+    src = data / "campaign.mcap"
+    want = json.loads((data / "campaign.expected.json").read_text())
+    before = list(uavlog.read_runs(src))
+    ends = [e for e in iter_encoded_runs(src)]
+    part = tmp_path / "part.mcap"
+    raw = src.read_bytes()
+    from tests.uavlog.test_integrity import _metadata_offsets
+
+    metas = _metadata_offsets(src)
+    part.write_bytes(raw[: (metas[1] + metas[2]) // 2])  # killed while writing run 2
+    cfg = CampaignConfig.from_dict(want["campaign"]["config"])
+    prog = run_campaign(cfg, part, workers=1, resume=True)
+    assert prog.resumed == 2 and prog.done == 4
+    res = check_archive(part)
+    assert res.ok and res.format_version == S.FORMAT_VERSION == 6 and res.runs_verified == 4
+    got = list(iter_encoded_runs(part))
+    assert [e.messages for e in got[:2]] == [e.messages for e in ends[:2]]  # format-5 bytes, copied
+    assert not any(t == S.TOPIC_SAMPLES for e in got[:2] for t, _, _ in e.messages)
+    assert any(t == S.TOPIC_SAMPLES for e in got[2:] for t, _, _ in e.messages)  # computed now: format 6
+    after = list(uavlog.read_runs(part))
+    assert all(uavlog.runs_equal(a, b) for a, b in zip(after[:2], before[:2]))
+    # the other two are computed by this code (whose planners may differ from the fixture's writer's)
+    from planners.campaign_items import compute_item, items
+
+    fresh = [encode_run(r) for it in items(cfg)[2:] for r in compute_item(cfg, it)]
+    strip = lambda e: [(t, d) for t, _, d in e.messages if t != S.TOPIC_TIMING]  # noqa: E731
+    assert [strip(e) for e in got[2:]] == [strip(e) for e in fresh]
+    assert [r.run_id for r in after] == [w["run_id"] for w in want["runs"]]
