@@ -68,6 +68,7 @@ class RunNotFound(ArchiveError, KeyError):
 
 
 _JSON = json.JSONEncoder(separators=(",", ":"), ensure_ascii=False, allow_nan=False)
+_JSON_ASCII = json.JSONEncoder(separators=(",", ":"), allow_nan=False)  # the ``run`` record's values
 
 
 def _dumps(body: dict[str, Any]) -> bytes:
@@ -257,7 +258,7 @@ class _SampleSets:
 
 def _run_metadata(run: Any) -> dict[str, str]:
     """The ``run`` record's description of a run (the writer adds its index and integrity fields)."""
-    j = lambda v: json.dumps(encode(v), separators=(",", ":"), allow_nan=False)  # noqa: E731
+    j = lambda v: _JSON_ASCII.encode(encode(v))  # noqa: E731  (json.dumps(..., separators=(",", ":"), allow_nan=False))
     return {
         "run_id": run.run_id,
         "algorithm": run.algorithm,
