@@ -528,7 +528,7 @@ class ArchiveWriter(McapWriter):
                 t_ns = S.clock_ns(index, step)
                 if is_view_topic(topic):
                     data = stamp_view(topic, data, t_ns)
-                ch = self._channels.get(topic) or self._channel(topic)
+                ch = self._channel(topic)
                 seq = sequence[ch]
                 sequence[ch] = seq + 1
                 add(ch, log_time=t_ns, data=data, publish_time=t_ns, sequence=seq)

@@ -211,13 +211,13 @@ def _decode_float(s: Any) -> float:
 # ----------------------------------------------------------------------------- generic
 #: The tag of a reference to one of a run's sample sets (format 6, ``/samples``).
 SAMPLES_TAG = "$samples"
-_FIELDS: dict[type, tuple[str, str, tuple[str, ...]]] = {}  # dataclass -> (tag key, its name, its init fields)
+_FIELDS: dict[type, tuple[str, tuple[str, ...]]] = {}  # dataclass -> (its archived name, its init fields)
 
 
-def _dataclass_info(cls: type) -> tuple[str, str, tuple[str, ...]]:
+def _dataclass_info(cls: type) -> tuple[str, tuple[str, ...]]:
     info = _FIELDS.get(cls)
     if info is None:
-        info = _FIELDS[cls] = ("$dataclass", f"{cls.__module__}.{cls.__qualname__}",
+        info = _FIELDS[cls] = (f"{cls.__module__}.{cls.__qualname__}",
                                tuple(f.name for f in dataclasses.fields(cls) if f.init))
     return info
 
@@ -247,7 +247,7 @@ def encode_dataclass(value: Any, replace: dict[str, Any] | None = None) -> dict[
         hit = memo.get(id(value))
         if hit is not None and hit[0] is value:
             return hit[1]
-    _, name, names = _dataclass_info(type(value))
+    name, names = _dataclass_info(type(value))
     if replace:
         fields = {n: replace[n] if n in replace else encode(getattr(value, n)) for n in names}
     else:
@@ -318,7 +318,6 @@ def _encode_other(value: Any) -> Any:
         _ENCODERS[type(value)] = _encode_scalar
         return _encode_scalar(value)
     if dataclasses.is_dataclass(value) and not isinstance(value, type):
-        _dataclass_info(type(value))
         _ENCODERS[type(value)] = encode_dataclass
         return encode_dataclass(value)
     raise CodecError(f"cannot archive a value of type {type(value).__module__}.{type(value).__qualname__}")
