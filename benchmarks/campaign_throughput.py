@@ -18,6 +18,7 @@ from __future__ import annotations
 import argparse
 import os
 import re
+import resource
 import shutil
 import subprocess
 import sys
@@ -112,6 +113,7 @@ def campaign_with_report(path: Path, cfg: CampaignConfig, workers: int) -> dict:
     peak memory sampled from /proc every 50 ms (VmHWM: each process's own peak)."""
     argv = _cli("campaign", "--out", str(path), "--sizes", ",".join(map(str, cfg.sizes)), "--envs", str(cfg.envs),
                 "--workers", str(workers))
+    before = resource.getrusage(resource.RUSAGE_CHILDREN)
     t0 = time.perf_counter()
     proc = subprocess.Popen(argv, stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True)
     peaks: dict[int, int] = {}
@@ -129,6 +131,8 @@ def campaign_with_report(path: Path, cfg: CampaignConfig, workers: int) -> dict:
     t.start()
     out, _ = proc.communicate()
     total = time.perf_counter() - t0
+    after = resource.getrusage(resource.RUSAGE_CHILDREN)  # the campaign process and the workers it reaped
+    cpu = (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
     done.set()
     t.join()
     if proc.returncode != 0:
@@ -137,7 +141,7 @@ def campaign_with_report(path: Path, cfg: CampaignConfig, workers: int) -> dict:
     campaign_s = float(m.group(1)) if m else float("nan")
     parent = peaks.pop(proc.pid, 0)
     return {"total_s": total, "campaign_s": campaign_s, "parent_kb": parent, "workers_kb": sorted(peaks.values()),
-            "workers": workers}
+            "workers": workers, "cpu_s": cpu}
 
 
 def _timed(argv: list[str]) -> float:
@@ -171,6 +175,8 @@ def print_issue11(camp: dict, tools: dict, *, full: bool) -> None:
     print(f"campaign + report (uavplan campaign, fresh process): {camp['total_s']:.1f} s (campaign {camp['campaign_s']:.1f} s, "
           f"report and start-up {camp['total_s'] - camp['campaign_s']:.1f} s) — target <= 15 s: "
           f"{ok(camp['total_s'], 15.0)}{note}; load {load:.1f}")
+    print(f"  its CPU time (user + sys, the campaign process and its workers): {camp['cpu_s']:.1f} s "
+          "(less sensitive to other processes' load than the wall time)")
     for name in ("report", "diff", "recheck --summary"):
         print(f"{name} on that archive (fresh process): {tools[name]:.2f} s — target <= 3 s: {ok(tools[name], 3.0)}{note}")
     for name in ("report --no-summaries", "diff --no-summaries"):
