@@ -206,7 +206,8 @@ def _first_verdict(edit_fields):
 
 
 @pytest.mark.parametrize("edit, says", [
-    (_first_verdict(lambda f: f.update(points={"$samples": 99})), "refers to sample set 99, which the run does not have"),
+    (_first_verdict(lambda f: f.update(points={"$samples": 99})),
+     "refers to sample set 99, which the run does not have"),
     (_first_verdict(lambda f: f.update(points={"$samples": "0"})), "refers to sample set '0'"),
     (_first_verdict(lambda f: f.update(points={"$samples": 0, "x": 1})), "refers to sample set"),
     (_first_verdict(lambda f: f["point_classes"].update(
