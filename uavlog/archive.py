@@ -34,7 +34,7 @@ from mcap.records import Channel, Chunk, ChunkIndex, Header, Message, Metadata, 
 from mcap.writer import CompressionType, Writer
 
 from . import schema as S
-from .codec import CodecError, decode, encode, encode_array
+from .codec import SAMPLES_TAG, CodecError, decode, encode, encode_array, encode_dataclass, shared_values
 from .errors import ArchiveError, CorruptArchive, TruncatedArchive, TruncatedArchiveWarning
 from .foxglove_view import VIEW_ENCODING, is_view_topic
 from .foxglove_view import stamp as stamp_view
@@ -67,8 +67,63 @@ class RunNotFound(ArchiveError, KeyError):
         return str(self.args[0]) if self.args else ""
 
 
+_JSON = json.JSONEncoder(separators=(",", ":"), ensure_ascii=False, allow_nan=False)
+_JSON_ASCII = json.JSONEncoder(separators=(",", ":"), allow_nan=False)  # the ``run`` record's values
+
+
 def _dumps(body: dict[str, Any]) -> bytes:
-    return json.dumps(body, separators=(",", ":"), ensure_ascii=False, allow_nan=False).encode("utf-8")
+    return _JSON.encode(body).encode("utf-8")
+
+
+_ARRAY_ORDER = ["dtype", "shape", "data"]
+
+
+def _array_json(obj: Any) -> bytes | None:
+    """The JSON text of an array object as :func:`_dumps` would write it, without scanning its base64 for
+    characters to escape (there are none); ``None`` if ``obj`` is not an array object of that exact form."""
+    if type(obj) is not dict or list(obj) != _ARRAY_ORDER:
+        return None
+    name, shape, data = obj["dtype"], obj["shape"], obj["data"]
+    if type(name) is not str or not name.isalnum() or not name.isascii() or type(data) is not str \
+            or type(shape) is not list or not all(type(n) is int for n in shape):
+        return None
+    return b'{"dtype":"%s","shape":[%s],"data":"%s"}' % (name.encode(), ",".join(map(str, shape)).encode(),
+                                                         data.encode("ascii"))
+
+
+#: Top-level fields whose value (a verdict's, a metrics' dataclass object) is often shared by a run's messages:
+#: written once per run and the text reused.
+_SHARED_FIELDS = {S.TOPIC_VERDICT: "verdict", S.TOPIC_METRICS: "metrics"}
+
+
+def _dumps_message(topic: str, body: dict[str, Any], shared: dict[int, tuple[Any, bytes]]) -> bytes:
+    """``_dumps(body)``, byte for byte, built in parts: an array field is written without a scan of its base64,
+    and the shared field of a verdict or metrics message (one object for every approach with that curve, see
+    :func:`uavlog.codec.shared_values`) is written once per run (``shared``: id -> (object, its text))."""
+    key = _SHARED_FIELDS.get(topic)
+    parts: list[bytes] = []
+    plain: dict[str, Any] = {}
+    for k, v in body.items():
+        raw = None
+        if k == key:
+            hit = shared.get(id(v))
+            if hit is None or hit[0] is not v:
+                hit = shared[id(v)] = (v, _dumps(v))
+            raw = hit[1]
+        elif type(v) is dict and "data" in v:
+            raw = _array_json(v)
+        if raw is None:
+            plain[k] = v
+            continue
+        if plain:
+            parts.append(_dumps(plain)[1:-1])
+            plain = {}
+        parts.append(_dumps(k) + b":" + raw)  # "key":value
+    if not parts:
+        return _dumps(body)
+    if plain:
+        parts.append(_dumps(plain)[1:-1])
+    return b"{" + b",".join(parts) + b"}"
 
 
 def _library() -> str:
@@ -89,7 +144,8 @@ def run_messages(run: Any) -> list[tuple[str, int, dict[str, Any]]]:
     raises :class:`ArchiveError` without leaving half a run in the file.
     """
     try:
-        return _run_messages(run)
+        with shared_values():  # the approaches share curves' verdicts, metrics and pieces: each encoded once
+            return _run_messages(run)
     except CodecError as exc:
         raise ArchiveError(f"run {getattr(run, 'run_id', '?')}: {exc}") from None
 
@@ -142,8 +198,21 @@ def _run_messages(run: Any) -> list[tuple[str, int, dict[str, Any]]]:
             sr[f.name] = encode(getattr(res, f.name))
     sr["has_trace"] = tr is not None
     out.append((S.TOPIC_SEARCH_RESULT, lay.found_step, sr))
+    samples = _SampleSets(rid)
+    encoded_verdicts: dict[int, tuple[Any, dict[str, Any]]] = {}  # a verdict object shared by approaches: once
     for i, (rec, steps) in enumerate(zip(run.approaches, lay.approaches)):
         name = rec.trajectory.label
+        verdicts = []
+        for key, verdict in rec.verdicts.items():
+            if not (isinstance(key, tuple) and len(key) == 2 and isinstance(key[0], str) and isinstance(key[1], bool)):
+                raise ArchiveError(f"run {rid}: verdict key {key!r} is not a (validator, safety) pair")
+            hit = encoded_verdicts.get(id(verdict))
+            if hit is None or hit[0] is not verdict:
+                ref = samples.ref(verdict.points, out, steps.final)  # format 6: the points once per distinct curve
+                hit = encoded_verdicts[id(verdict)] = (verdict, encode_dataclass(verdict, {"points": ref}))
+            verdicts.append((S.TOPIC_VERDICT, steps.final, {
+                "run_id": rid, "index": i, "approach": name, "validator": key[0], "safety": key[1],
+                "verdict": hit[1]}))
         body = {"run_id": rid, "index": i, "approach": name, "driver": rec.trajectory.driver,
                 "trajectory": encode(rec.trajectory)}
         extra = _extra(rec, _APPROACH_FIELDS)
@@ -152,12 +221,7 @@ def _run_messages(run: Any) -> list[tuple[str, int, dict[str, Any]]]:
         out.append((S.TOPIC_TRAJECTORY, steps.final, body))
         out.append((S.TOPIC_METRICS, steps.final,
                     {"run_id": rid, "index": i, "approach": name, "metrics": encode(rec.metrics)}))
-        for key, verdict in rec.verdicts.items():
-            if not (isinstance(key, tuple) and len(key) == 2 and isinstance(key[0], str) and isinstance(key[1], bool)):
-                raise ArchiveError(f"run {rid}: verdict key {key!r} is not a (validator, safety) pair")
-            out.append((S.TOPIC_VERDICT, steps.final, {"run_id": rid, "index": i, "approach": name,
-                                                       "validator": key[0], "safety": key[1],
-                                                       "verdict": encode(verdict)}))
+        out += verdicts
     out.append((S.TOPIC_TIMING, lay.last_step, {"run_id": rid, "search_runtime_s": encode(res.runtime_s),
                                                 "timing": encode(run.timing)}))
     counts: dict[str, int] = {}
@@ -167,9 +231,34 @@ def _run_messages(run: Any) -> list[tuple[str, int, dict[str, Any]]]:
     return out
 
 
+class _SampleSets:
+    """A run's sample sets (format 6): each distinct verdict ``points`` array once, as a ``/samples`` message,
+    referred to by number (``{"$samples": k}``) from every verdict whose points it is, bit for bit."""
+
+    def __init__(self, run_id: str) -> None:
+        self.run_id = run_id
+        self.by_id: dict[int, tuple[Any, dict[str, int]]] = {}  # id(points) -> (points, its reference): one object
+        self.by_bytes: dict[tuple[str, tuple[int, ...], bytes], dict[str, int]] = {}  # equal arrays of other objects
+
+    def ref(self, points: Any, out: list, step: int) -> dict[str, int]:
+        """The reference to ``points`` (a Verdict's m x 2 float64 array), appending its ``/samples`` message to
+        ``out`` (at ``step``) when the run has no equal set yet."""
+        hit = self.by_id.get(id(points))
+        if hit is not None and hit[0] is points:
+            return hit[1]
+        key = (points.dtype.str, points.shape, points.tobytes())
+        ref = self.by_bytes.get(key)
+        if ref is None:
+            k = len(self.by_bytes)
+            ref = self.by_bytes[key] = {SAMPLES_TAG: k}
+            out.append((S.TOPIC_SAMPLES, step, {"run_id": self.run_id, "set": k, "points": encode_array(points)}))
+        self.by_id[id(points)] = (points, ref)
+        return ref
+
+
 def _run_metadata(run: Any) -> dict[str, str]:
     """The ``run`` record's description of a run (the writer adds its index and integrity fields)."""
-    j = lambda v: json.dumps(encode(v), separators=(",", ":"), allow_nan=False)  # noqa: E731
+    j = lambda v: _JSON_ASCII.encode(encode(v))  # noqa: E731  (json.dumps(..., separators=(",", ":"), allow_nan=False))
     return {
         "run_id": run.run_id,
         "algorithm": run.algorithm,
@@ -199,6 +288,10 @@ class EncodedRun:
     messages: tuple[tuple[str, int, bytes], ...]
     metadata: dict[str, str]  # the run's description in its ``run`` record (no index or integrity fields)
     summary: dict[str, Any]
+    #: the CRC32 of the messages' payloads in order (the ``run`` record's ``messages_crc32``), computed where the
+    #: run was encoded so the writing process need not; ``None``: the writer computes it (a run with a view layer,
+    #: whose messages the writer stamps with their log time, or one read back from an archive)
+    crc: int | None = None
 
 
 def encode_run(run: Any, *, view: bool = False) -> EncodedRun:
@@ -213,7 +306,8 @@ def encode_run(run: Any, *, view: bool = False) -> EncodedRun:
         "found": bool(run.search.found),
         "rounding_safety": {a.trajectory.label: bool(a.verdicts[("rounding", True)].ok) for a in run.approaches},
     }
-    out = [(t, step, _dumps(body)) for t, step, body in msgs[:-1]]
+    shared: dict[int, tuple[Any, bytes]] = {}
+    out = [(t, step, _dumps_message(t, body, shared)) for t, step, body in msgs[:-1]]
     end_topic, end_step, end = msgs[-1]
     if view:
         from .foxglove_view import view_messages
@@ -223,7 +317,12 @@ def encode_run(run: Any, *, view: bool = False) -> EncodedRun:
             end["counts"][topic] = end["counts"].get(topic, 0) + 1
         out += extra
     out.append((end_topic, end_step, _dumps(end)))
-    return EncodedRun(run.run_id, tuple(out), meta, summary)
+    crc = None
+    if not view:
+        crc = 0
+        for _, _, data in out:
+            crc = zlib.crc32(data, crc)
+    return EncodedRun(run.run_id, tuple(out), meta, summary, crc)
 
 
 @contextlib.contextmanager
@@ -420,15 +519,23 @@ class ArchiveWriter(McapWriter):
     def _write_encoded(self, enc: "EncodedRun", index: int) -> None:
         try:
             crc = 0
+            given = enc.crc  # computed by the encoder when no message is stamped here (see EncodedRun.crc)
+            if given is not None and any(is_view_topic(t) for t, _, _ in enc.messages):
+                given = None
+            add = self._writer.add_message
+            sequence = self._sequence
             for topic, step, data in enc.messages:
                 t_ns = S.clock_ns(index, step)
                 if is_view_topic(topic):
                     data = stamp_view(topic, data, t_ns)
                 ch = self._channel(topic)
-                seq = self._sequence[ch]
-                self._sequence[ch] = seq + 1
-                self._writer.add_message(ch, log_time=t_ns, data=data, publish_time=t_ns, sequence=seq)
-                crc = zlib.crc32(data, crc)
+                seq = sequence[ch]
+                sequence[ch] = seq + 1
+                add(ch, log_time=t_ns, data=data, publish_time=t_ns, sequence=seq)
+                if given is None:
+                    crc = zlib.crc32(data, crc)
+            if given is not None:
+                crc = given
             self._end_chunk()  # the run's messages reach the file before its metadata
             described = {k: v for k, v in enc.metadata.items() if k != "run_id" and k not in RUN_POSITION_FIELDS}
             self.add_metadata(S.METADATA_RUN, {

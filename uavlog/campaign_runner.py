@@ -136,8 +136,12 @@ def _orphan_guard(parent: int) -> None:
 
     An orphaned worker would otherwise finish its item and die on the broken result pipe
     with a BrokenPipeError traceback. On Linux the kernel kills it when its parent dies;
-    elsewhere a thread watches the parent's pid.
+    elsewhere a thread watches the parent's pid. The kernel closes a dying parent's end of the result
+    pipe before it sends that signal, so a worker writing its result in between would get EPIPE:
+    SIGPIPE's default action (Python ignores it) ends the worker there, silently, too.
     """
+    if hasattr(signal, "SIGPIPE"):
+        signal.signal(signal.SIGPIPE, signal.SIG_DFL)
     if _parent_death_signal(signal.SIGKILL):
         if os.getppid() != parent:  # the parent died before the signal was armed
             os._exit(0)
@@ -270,6 +274,10 @@ def run_campaign(
                 if progress is not None:
                     progress(prog)
         except Exception as exc:
+            if isinstance(exc.__cause__, KeyboardInterrupt):
+                # Ctrl-C inside a compiled kernel (one worker: the runs are computed here) reaches Python as a
+                # SystemError ("returned a result with an exception set") caused by the interrupt: an interrupt
+                raise KeyboardInterrupt from None
             raise CampaignError(f"campaign stopped after {prog.done} of {prog.total} runs: {exc}; "
                                 f"the archive {path} keeps every whole run (run_campaign(..., resume=True) "
                                 "continues it)", path=path, runs_done=prog.done, runs_total=prog.total,

@@ -10,7 +10,7 @@ from typing import Any
 import numpy as np
 
 from . import schema as S
-from .codec import CodecError, decode, decode_array
+from .codec import SAMPLES_TAG, CodecError, decode, decode_array, decode_dataclass
 from .errors import ArchiveError
 from .foxglove_view import is_view_topic
 
@@ -64,8 +64,51 @@ class RunBuilder:
         except Exception as exc:  # a record class refused the decoded values, or a part is missing
             raise self._fail(f"{what}: {type(exc).__name__}: {exc}") from None
 
+    def _sample_sets(self) -> dict[int, dict[str, Any]]:
+        """The run's sample sets (format 6) by number, as array objects, after checking that they are numbered
+        0, 1, ... in order, that each is an m x 2 float64 array, and that every verdict whose points refer to
+        one names a set of this run with as many points as the verdict classifies: ArchiveError otherwise,
+        never a run with wrong points."""
+        sets: dict[int, dict[str, Any]] = {}
+        for m in self.msgs[S.TOPIC_SAMPLES]:
+            k, pts = m.get("set"), m.get("points")
+            if k != len(sets) or type(k) is not int:
+                raise self._fail(f"a /samples message numbered {k!r}, expected set {len(sets)}")
+            if not isinstance(pts, dict) or pts.get("dtype") != "float64" or not isinstance(pts.get("shape"), list) \
+                    or len(pts["shape"]) != 2 or pts["shape"][1] != 2:
+                raise self._fail(f"/samples set {k} is not an m x 2 float64 array: {str(pts)[:80]}")
+            sets[k] = pts
+        for m in self.msgs[S.TOPIC_VERDICT]:
+            self._samples_ref(m, sets)
+        return sets
+
+    def _samples_ref(self, m: dict[str, Any], sets: dict[int, dict[str, Any]]) -> int | None:
+        """The sample set a verdict message's points refer to (checked, see :meth:`_sample_sets`), or ``None``
+        when its points are an array."""
+        f = m["verdict"]["fields"]
+        what = f"the {m.get('validator')}/{'safety' if m.get('safety') else 'no_safety'} verdict of approach " \
+               f"{m.get('index')} ({m.get('approach')})"
+        for name, v in f.items():
+            if name != "points" and isinstance(v, dict) and SAMPLES_TAG in v:
+                raise self._fail(f"{what} has a {SAMPLES_TAG} reference in its {name} field, where none may be: "
+                                 "only a verdict's points refer to one of its run's sample sets")
+        ref = f.get("points")
+        if not (isinstance(ref, dict) and SAMPLES_TAG in ref):
+            return None
+        k = ref[SAMPLES_TAG]
+        if len(ref) != 1 or type(k) is not int or k not in sets:
+            raise self._fail(f"{what} refers to sample set {k!r}, which the run does not have "
+                             f"(it has {len(sets)} /samples set(s))")
+        pc = f.get("point_classes")
+        n = pc["shape"][0] if isinstance(pc, dict) and isinstance(pc.get("shape"), list) and pc["shape"] else None
+        if n != sets[k]["shape"][0]:
+            raise self._fail(f"{what} refers to sample set {k} of {sets[k]['shape'][0]} points, but classifies "
+                             f"{n} point(s): a mismatched reference")
+        return k
+
     def _facts_view(self) -> Any:
         ns = SimpleNamespace
+        self._sample_sets()  # check: every sample reference resolves (the view itself needs no points)
         cfg = self._one(S.TOPIC_CONFIG)
         env_b = self._one(S.TOPIC_ENVIRONMENT)
         sr = self._one(S.TOPIC_SEARCH_RESULT)
@@ -138,9 +181,13 @@ class RunBuilder:
         names = cfg["approaches"]
         trajs = {m["index"]: m for m in self.msgs[S.TOPIC_TRAJECTORY]}
         mets = {m["index"]: m for m in self.msgs[S.TOPIC_METRICS]}
+        sets = self._sample_sets()
+        samples = {k: decode_array(v) for k, v in sets.items()}
         verdicts: dict[int, dict[tuple[str, bool], Any]] = {}
         for m in self.msgs[S.TOPIC_VERDICT]:
-            verdicts.setdefault(m["index"], {})[(m["validator"], m["safety"])] = decode(m["verdict"])
+            k = self._samples_ref(m, sets)
+            v = decode(m["verdict"]) if k is None else decode_dataclass(m["verdict"], {"points": samples[k]})
+            verdicts.setdefault(m["index"], {})[(m["validator"], m["safety"])] = v
         approaches = []
         for i, name in enumerate(names):
             if i not in trajs or i not in mets:
