@@ -570,15 +570,20 @@ class Trajectory(ValueEq):
     def _sampled(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         cached = self._samples  # type: ignore[attr-defined]
         if cached is None:
-            fl, idx = _sample_kernel(self._ctrl, self._deg, self._power)  # type: ignore[attr-defined]
+            self._adopt_samples(*_sample_kernel(self._ctrl, self._deg, self._power))  # type: ignore[attr-defined]
+            cached = self._samples  # type: ignore[attr-defined]
+        return cached
+
+    def _adopt_samples(self, fl: np.ndarray, idx: np.ndarray) -> np.ndarray:
+        """Keep :func:`_sample_kernel`'s output ``(fl, idx)`` as the samples unless sampled already
+        (then the same values); the sample points."""
+        if self._samples is None:  # type: ignore[attr-defined]
             fl.setflags(write=False)
             idx.setflags(write=False)
             n, m = self.n_pieces, len(idx)
-            lengths, pts, t = fl[:n], fl[n:n + 2 * m].reshape(m, 2), fl[n + 2 * m:]
-            cached = (pts, idx, t)
-            object.__setattr__(self, "_samples", cached)
-            object.__setattr__(self, "_lengths", lengths)
-        return cached
+            object.__setattr__(self, "_samples", (fl[n:n + 2 * m].reshape(m, 2), idx, fl[n + 2 * m:]))
+            object.__setattr__(self, "_lengths", fl[:n])
+        return self._samples[0]  # type: ignore[attr-defined]
 
     def sample(self) -> np.ndarray:
         """m×2 float64 sample points (read-only; rule in the module docstring)."""

@@ -7,9 +7,9 @@ one path:
 
 * the environment's exact-validator geometry (one :class:`~planners.validate.ExactValidator`);
 * every set of inserted points asked for, constructed once (:func:`planners.bezier._construct`);
-* per distinct curve: its samples, both rounding verdicts, both exact verdicts and its shape
-  metrics, each computed by one compiled kernel call the first time it is asked for, and
-  handed out as the same (immutable) objects afterwards.
+* per distinct curve: its samples with both rounding verdicts and both exact verdicts (one
+  compiled kernel call, :func:`planners.validate.judge`, the first time any of them is asked
+  for), and its shape metrics (another), handed out as the same (immutable) objects afterwards.
 
 A curve's results depend on its pieces alone, so sharing them changes no value: a
 trajectory built here is equal, field for field, to the one :func:`planners.smoothing.smooth`
@@ -25,7 +25,7 @@ import numpy as np
 from .arrays import readonly
 from .bezier import Trajectory, _Built, _construct, as_path
 from .metrics import ShapeMetrics, shape_metrics
-from .validate import ExactValidator, Verdict, rounding_verdicts
+from .validate import ExactValidator, Verdict, judge, rounding_verdicts
 
 if TYPE_CHECKING:  # pragma: no cover
     from .grid import Environment
@@ -113,9 +113,13 @@ class PathWork:
         curve = self._of_pieces.get(id(traj.pieces))
         if curve is None or curve.built.pieces is not traj.pieces:
             return None
-        if curve.samples is None:
-            curve.samples = traj._sampled()
-            curve.lengths = traj.arc_lengths()
+        return curve
+
+    def _judged(self, curve: _Curve, traj: Trajectory) -> _Curve:
+        """``curve`` with its samples and all four verdicts (one kernel call the first time)."""
+        if curve.rounding is None:
+            curve.rounding, curve.exact = judge(self.exact, traj)
+            curve.samples, curve.lengths = traj._samples, traj._lengths  # type: ignore[attr-defined]
         return curve
 
     # ------------------------------------------------------------- judgements
@@ -124,18 +128,14 @@ class PathWork:
         curve = self._curve(traj)
         if curve is None:
             return rounding_verdicts(self.env, traj)
-        if curve.rounding is None:
-            curve.rounding = rounding_verdicts(self.env, traj)
-        return curve.rounding
+        return self._judged(curve, traj).rounding  # type: ignore[return-value]
 
     def exact_verdicts(self, traj: Trajectory) -> tuple[Verdict, Verdict]:
         """Both exact verdicts (with, without the safety feature) of ``traj``."""
         curve = self._curve(traj)
         if curve is None:
             return self.exact.verdicts(traj)
-        if curve.exact is None:
-            curve.exact = self.exact.verdicts(traj)
-        return curve.exact
+        return self._judged(curve, traj).exact  # type: ignore[return-value]
 
     def verdict(self, traj: Trajectory, validator: str, safety: bool) -> Verdict:
         """The ``(validator, safety)`` verdict of ``traj``."""
@@ -148,5 +148,7 @@ class PathWork:
         if curve is None:
             return shape_metrics(traj)
         if curve.metrics is None:
+            if curve.samples is None:
+                curve.samples, curve.lengths = traj._sampled(), traj.arc_lengths()
             curve.metrics = shape_metrics(traj)
         return curve.metrics

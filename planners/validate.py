@@ -40,7 +40,7 @@ import numpy as np
 import shapely
 
 from .arrays import ValueEq, readonly
-from .bezier import Trajectory, _point
+from .bezier import Trajectory, _point, _sample_kernel
 from .grid import BLOCKED, BUFFER, CLASS_NAMES, Environment
 
 __all__ = [
@@ -130,22 +130,30 @@ class Verdict(ValueEq):
 
 # ------------------------------------------------------------------------ rounding
 @numba.njit(cache=True)
+def _cell_pair(x: int, y: int, classes: np.ndarray):
+    """Class of cell ``(x, y)`` as a sample in it is judged: (with, without the safety feature)."""
+    h, w = classes.shape
+    if x < 0 or x >= w or y < 0 or y >= h:
+        return OUTSIDE, OUTSIDE
+    c = classes[y, x]
+    if c == BLOCKED:
+        return BLOCKED_HIT, BLOCKED_HIT
+    if c == BUFFER:
+        return BUFFER_HIT, OK
+    return OK, OK
+
+
+@numba.njit(cache=True)
 def _rounding_classes(pts: np.ndarray, classes: np.ndarray):
     """Class of each sample's rounded cell (half to even), row 0 with the safety feature, row 1
     without, and the number of samples each fails."""
-    h, w = classes.shape
     out = np.zeros((2, pts.shape[0]), dtype=np.uint8)  # rows: with, without the safety feature
     bad_with = bad_without = 0
     for i in range(pts.shape[0]):
-        x, y = int(np.rint(pts[i, 0])), int(np.rint(pts[i, 1]))
-        if x < 0 or x >= w or y < 0 or y >= h:
-            out[0, i] = out[1, i] = OUTSIDE
-        elif classes[y, x] == BLOCKED:
-            out[0, i] = out[1, i] = BLOCKED_HIT
-        elif classes[y, x] == BUFFER:
-            out[0, i] = BUFFER_HIT
-        bad_with += out[0, i] != OK
-        bad_without += out[1, i] != OK
+        a, b = _cell_pair(int(np.rint(pts[i, 0])), int(np.rint(pts[i, 1])), classes)
+        out[0, i], out[1, i] = a, b
+        bad_with += a != OK
+        bad_without += b != OK
     return out, bad_with, bad_without
 
 
@@ -366,57 +374,94 @@ def _merge(raw: np.ndarray) -> np.ndarray:
 
 
 @numba.njit(cache=True)
-def _true_classes(pts: np.ndarray, classes: np.ndarray) -> np.ndarray:
-    """True class of each point, row 0 with the safety feature, row 1 without: blocked / buffer /
-    outside / ok by the closed squares it lies on (buffer only counts with safety).
+def _true_class(px: float, py: float, classes: np.ndarray):
+    """True class of the point ``(px, py)``: (with, without the safety feature), blocked / buffer
+    / outside / ok by the closed squares it lies on (buffer only counts with safety).
 
     Membership ``x - ½ ≤ px ≤ x + ½`` is tested against the exactly representable
     half-integers, so a point on a border is judged without rounding error.
     """
     h, w = classes.shape
+    # the one or two columns (rows) whose closed strip holds px (py): floor(px + ½) and,
+    # on a border, the one before it (x + ½ is exact for |x| < 2**52)
+    fx, fy = int(np.floor(px + 0.5)), int(np.floor(py + 0.5))
+    blk = False
+    buf = False
+    outside = False
+    for cy in range(fy - 1, fy + 1):
+        if not (cy - 0.5 <= py <= cy + 0.5):
+            continue
+        for cx in range(fx - 1, fx + 1):
+            if not (cx - 0.5 <= px <= cx + 0.5):
+                continue
+            if cx < 0 or cx >= w or cy < 0 or cy >= h:
+                outside = True
+            else:
+                c = classes[cy, cx]
+                if c == BLOCKED:
+                    blk = True
+                elif c == BUFFER:
+                    buf = True
+    if blk:
+        return BLOCKED_HIT, BLOCKED_HIT
+    if buf:
+        return BUFFER_HIT, (OUTSIDE if outside else OK)
+    if outside:
+        return OUTSIDE, OUTSIDE
+    return OK, OK
+
+
+@numba.njit(cache=True)
+def _true_classes(pts: np.ndarray, classes: np.ndarray) -> np.ndarray:
+    """:func:`_true_class` of each point, row 0 with the safety feature, row 1 without."""
     out = np.zeros((2, pts.shape[0]), dtype=np.uint8)  # rows: with, without the safety feature
     for i in range(pts.shape[0]):
-        px, py = pts[i, 0], pts[i, 1]
-        # the one or two columns (rows) whose closed strip holds px (py): floor(px + ½) and,
-        # on a border, the one before it (x + ½ is exact for |x| < 2**52)
-        fx, fy = int(np.floor(px + 0.5)), int(np.floor(py + 0.5))
-        blk = False
-        buf = False
-        outside = False
-        for cy in range(fy - 1, fy + 1):
-            if not (cy - 0.5 <= py <= cy + 0.5):
-                continue
-            for cx in range(fx - 1, fx + 1):
-                if not (cx - 0.5 <= px <= cx + 0.5):
-                    continue
-                if cx < 0 or cx >= w or cy < 0 or cy >= h:
-                    outside = True
-                else:
-                    c = classes[cy, cx]
-                    if c == BLOCKED:
-                        blk = True
-                    elif c == BUFFER:
-                        buf = True
-        if blk:
-            out[0, i] = out[1, i] = BLOCKED_HIT
-        elif buf:
-            out[0, i] = BUFFER_HIT
-            if outside:
-                out[1, i] = OUTSIDE
-        elif outside:
-            out[0, i] = out[1, i] = OUTSIDE
+        out[0, i], out[1, i] = _true_class(pts[i, 0], pts[i, 1], classes)
     return out
 
 
 @numba.njit(cache=True)
-def _exact_kernel(ctrl: np.ndarray, deg: np.ndarray, power: np.ndarray, pts: np.ndarray, classes: np.ndarray,
-                  forb: np.ndarray, sub: np.ndarray, eps: float):
-    """The exact verdicts' arrays with the safety feature (forbidden ``forb``) and without
-    (``sub``), in one call: ``(classes, floats, c_with, c_without, clear_with, clear_without)``,
-    ``classes`` the true classes of ``pts`` (row 0 with, row 1 without), ``floats`` packing
-    the merged contact intervals (c_with×3, then c_without×3) and their middle points
-    (c_with×2, c_without×2); a clearance is 0.0 when in contact."""
-    cls = _true_classes(pts, classes)
+def _sample_classes(fl: np.ndarray, p: int, m: int, classes: np.ndarray):
+    """Both validators' classes of the ``m`` points at ``fl[p + 2k], fl[p + 2k + 1]``: rows rounding
+    with, without the safety feature, exact (true classes) with, without; and the number of
+    points the rounding validator fails with and without it.
+
+    A point strictly inside one cell's square (the common case) lies in that square alone
+    and rounds to it, so both validators judge it by that cell: one look-up. Points on a
+    border (or a half-integer tie) take :func:`_cell_pair` of the rounded cell and :func:`_true_class`.
+    """
+    out = np.empty((4, m), dtype=np.uint8)
+    bad_with = bad_without = 0
+    for k in range(m):
+        px, py = fl[p + 2 * k], fl[p + 2 * k + 1]
+        fx, fy = np.floor(px + 0.5), np.floor(py + 0.5)
+        if fx - 0.5 < px < fx + 0.5 and fy - 0.5 < py < fy + 0.5:
+            a, b = _cell_pair(int(fx), int(fy), classes)
+            c, d = a, b
+        else:
+            a, b = _cell_pair(int(np.rint(px)), int(np.rint(py)), classes)
+            c, d = _true_class(px, py, classes)
+        out[0, k], out[1, k], out[2, k], out[3, k] = a, b, c, d
+        bad_with += a != OK
+        bad_without += b != OK
+    return out, bad_with, bad_without
+
+
+@numba.njit(cache=True)
+def _judge_kernel(ctrl: np.ndarray, deg: np.ndarray, power: np.ndarray, classes: np.ndarray, forb: np.ndarray,
+                  sub: np.ndarray, eps: float):
+    """A curve's samples and all four verdicts' arrays in one call: the rounding and the exact
+    validator, each with the safety feature (forbidden ``forb``) and without (``sub``).
+
+    Returns ``(samples, piece, classes, floats, bad_with, bad_without, c_with, c_without,
+    clear_with, clear_without)``: ``samples`` and ``piece`` as :func:`planners.bezier._sample_kernel`
+    gives them; ``classes`` the four rows of :func:`_sample_classes` (rounding with, without,
+    exact with, without); ``bad_*`` the points the rounding validator fails; ``floats``
+    packing the merged contact intervals (c_with×3, then c_without×3) and their middle
+    points (c_with×2, c_without×2); a clearance is 0.0 when in contact.
+    """
+    fl, idx = _sample_kernel(ctrl, deg, power)
+    cls, bad_with, bad_without = _sample_classes(fl, ctrl.shape[0], idx.shape[0], classes)
     raw_s, raw_n = _contact_kernel(power, forb, sub, eps)
     iv_s, iv_n = _merge(raw_s), _merge(raw_n)
     cs, cn = iv_s.shape[0], iv_n.shape[0]
@@ -428,7 +473,7 @@ def _exact_kernel(ctrl: np.ndarray, deg: np.ndarray, power: np.ndarray, pts: np.
         out[k], out[k + 1] = _point(ctrl, deg, int(iv[q, 0]), 0.5 * (iv[q, 1] + iv[q, 2]))
     clear_s = _clearance_kernel(power, forb) if cs == 0 else 0.0
     clear_n = _clearance_kernel(power, sub) if cn == 0 else 0.0
-    return cls, out, cs, cn, clear_s, clear_n
+    return fl, idx, cls, out, bad_with, bad_without, cs, cn, clear_s, clear_n
 
 
 @numba.njit(cache=True)
@@ -586,21 +631,22 @@ def _clearance_kernel(power: np.ndarray, forb: np.ndarray) -> float:
                     best = d
     if best <= 0.0:
         return 0.0
-    # A first bound: the part ends' distances to the forbidden squares within two cells of
-    # them (values the exact search below computes too, so the minimum is the same), which
-    # prunes that search.
-    for q in range(npart):
-        p = int(parts[q, 0])
-        for t in (parts[q, 1], parts[q, 2]):
-            x = _f(power[p, 0, 0], power[p, 1, 0], power[p, 2, 0], t)
-            y = _f(power[p, 0, 1], power[p, 1, 1], power[p, 2, 1], t)
-            c0, r0 = int(np.floor(x + 0.5)), int(np.floor(y + 0.5))
-            for row in range(max(r0 - 2, 0), min(r0 + 3, h)):
-                for col in range(max(c0 - 2, 0), min(c0 + 3, w)):
-                    if forb[row, col]:
-                        d = _box_dist(x, y, col, row)
-                        if d < best:
-                            best = d
+    # A first bound: the distances of the part ends (each part's start, and the last part's
+    # end: the others are the next part's start, up to rounding) to the forbidden squares
+    # within one cell of them. These are values the exact search below computes too, so the
+    # minimum is the same; the bound only prunes that search.
+    for q in range(npart + 1):
+        p = int(parts[min(q, npart - 1), 0])
+        t = parts[q, 1] if q < npart else parts[npart - 1, 2]
+        x = _f(power[p, 0, 0], power[p, 1, 0], power[p, 2, 0], t)
+        y = _f(power[p, 0, 1], power[p, 1, 1], power[p, 2, 1], t)
+        c0, r0 = int(np.floor(x + 0.5)), int(np.floor(y + 0.5))
+        for row in range(max(r0 - 1, 0), min(r0 + 2, h)):
+            for col in range(max(c0 - 1, 0), min(c0 + 2, w)):
+                if forb[row, col]:
+                    d = _box_dist(x, y, col, row)
+                    if d < best:
+                        best = d
     if best <= 0.0:
         return 0.0
     for q in range(npart):
@@ -679,6 +725,7 @@ class ExactValidator:
         self._tree: dict[bool, tuple[shapely.STRtree, np.ndarray]] = {}
         self._region: dict[bool, shapely.Geometry] = {}
         self._last: tuple[Trajectory, tuple[Verdict, Verdict]] | None = None
+        self._rasters: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None  # what _judge_kernel reads
 
     def forbidden(self, *, safety: bool) -> np.ndarray:
         """uint8 raster [y, x] of forbidden cells (1) for this safety setting."""
@@ -742,24 +789,7 @@ class ExactValidator:
 
     def verdicts(self, traj: Trajectory) -> tuple[Verdict, Verdict]:
         """The exact verdicts of ``traj`` with and without the safety feature, from one kernel call."""
-        pts = traj.sample()
-        cls, fl, cs, cn, clear_s, clear_n = _exact_kernel(
-            traj._ctrl, traj._deg, traj._power, pts, self.env.classes,  # type: ignore[attr-defined]
-            self.forbidden(safety=True), self.forbidden(safety=False), CONTACT_TOLERANCE)
-        cls.setflags(write=False)
-        fl.setflags(write=False)
-        m = 3 * (cs + cn)
-        iv = (fl[:3 * cs].reshape(cs, 3), fl[3 * cs:m].reshape(cn, 3))
-        mid = (fl[m:m + 2 * cs].reshape(cs, 2), fl[m + 2 * cs:].reshape(cn, 2))
-        res = []
-        for k, (c, clear) in enumerate(((cs, clear_s), (cn, clear_n))):
-            if c == 0:
-                if clear <= 0.0:  # pragma: no cover - only within CONTACT_TOLERANCE of a square
-                    clear = CONTACT_TOLERANCE
-                res.append(Verdict._of("exact", k == 0, True, pts, cls[k], float(clear), _EMPTY2, _EMPTY3))
-            else:
-                res.append(Verdict._of("exact", k == 0, False, pts, cls[k], 0.0, mid[k], iv[k]))
-        return res[0], res[1]
+        return judge(self, traj)[1]
 
     def validate(self, traj: Trajectory, *, safety: bool = True) -> Verdict:
         """Exact verdict, true point classes, clearance and contacts of ``traj`` (see module docstring).
@@ -771,6 +801,34 @@ class ExactValidator:
         if last is None or last[0] is not traj:
             last = self._last = (traj, self.verdicts(traj))
         return last[1][0 if safety else 1]
+
+
+def judge(ev: ExactValidator, traj: Trajectory) -> tuple[tuple[Verdict, Verdict], tuple[Verdict, Verdict]]:
+    """Both rounding verdicts and both exact verdicts of ``traj`` in ``ev``'s environment, each pair
+    (with, without the safety feature), from one kernel call (:func:`_judge_kernel`), which also
+    samples the trajectory (kept by it, unless it was sampled before: the same values)."""
+    rasters = ev._rasters
+    if rasters is None:
+        rasters = ev._rasters = (ev.env.classes, ev.forbidden(safety=True), ev.forbidden(safety=False))
+    fl, idx, cls, ex, bad_with, bad_without, cs, cn, clear_s, clear_n = _judge_kernel(
+        traj._ctrl, traj._deg, traj._power, *rasters, CONTACT_TOLERANCE)  # type: ignore[attr-defined]
+    pts = traj._adopt_samples(fl, idx)
+    cls.setflags(write=False)
+    ex.setflags(write=False)
+    rounding = (Verdict._of("rounding", True, bad_with == 0, pts, cls[0], _NAN, _EMPTY2, _EMPTY3),
+                Verdict._of("rounding", False, bad_without == 0, pts, cls[1], _NAN, _EMPTY2, _EMPTY3))
+    m = 3 * (cs + cn)
+    iv = (ex[:3 * cs].reshape(cs, 3), ex[3 * cs:m].reshape(cn, 3))
+    mid = (ex[m:m + 2 * cs].reshape(cs, 2), ex[m + 2 * cs:].reshape(cn, 2))
+    exact = []
+    for k, (c, clear) in enumerate(((cs, clear_s), (cn, clear_n))):
+        if c == 0:
+            if clear <= 0.0:  # pragma: no cover - only within CONTACT_TOLERANCE of a square
+                clear = CONTACT_TOLERANCE
+            exact.append(Verdict._of("exact", k == 0, True, pts, cls[2 + k], float(clear), _EMPTY2, _EMPTY3))
+        else:
+            exact.append(Verdict._of("exact", k == 0, False, pts, cls[2 + k], 0.0, mid[k], iv[k]))
+    return rounding, (exact[0], exact[1])
 
 
 # A few recently used validators, so validate_exact() does not rebuild the geometry

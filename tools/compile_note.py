@@ -30,14 +30,12 @@ from pathlib import Path
 __all__ = ["PLAN_KERNELS", "APPROACH_KERNELS", "uncached_kernels", "note_first_compilation", "prepare_plan_kernels"]
 
 #: The kernels a ``plan`` calls from Python (module, function): the search, the Bézier
-#: construction and sampling, both validators (each judging both safety settings) and the
-#: shape metrics. Their callees compile with them.
+#: construction, the sampling with both validators (each judging both safety settings) in
+#: one kernel, and the shape metrics. Their callees compile with them.
 PLAN_KERNELS = (
     ("planners.search_kernel", "search"),
     ("planners.bezier", "_construct_kernel"),
-    ("planners.bezier", "_sample_kernel"),
-    ("planners.validate", "_rounding_classes"),
-    ("planners.validate", "_exact_kernel"),
+    ("planners.validate", "_judge_kernel"),
     ("planners.metrics", "_metrics_kernel"),
 )
 #: The kernels of :data:`PLAN_KERNELS` that run after the search: compiled in the child process.

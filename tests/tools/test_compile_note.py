@@ -12,8 +12,8 @@ import pytest
 from tests.tools.conftest import ROOT
 
 CHECK = "from tools.compile_note import uncached_kernels; print(' '.join(uncached_kernels()))"
-COMPILE_ONE = ("import numpy as np; from planners.validate import _rounding_classes as k; "
-               "k(np.zeros((1, 2)), np.zeros((1, 1), dtype=np.uint8))")
+COMPILE_ONE = ("import numpy as np; from planners.bezier import _construct_kernel as k; "
+               "k(np.zeros((2, 2), dtype=np.int64), np.zeros(0), np.zeros(1, dtype=np.int64))")
 
 
 def _stdout(code: str, cache: str) -> str:
@@ -32,7 +32,7 @@ def test_an_empty_cache_lists_every_kernel_and_a_compiled_one_drops_out(tmp_path
     every = [f"{m}.{f}" for m, f in PLAN_KERNELS]
     assert _py(CHECK, str(tmp_path)) == every
     _py(COMPILE_ONE, str(tmp_path))  # numba compiles it and writes its cache index
-    assert _py(CHECK, str(tmp_path)) == [k for k in every if k != "planners.validate._rounding_classes"]
+    assert _py(CHECK, str(tmp_path)) == [k for k in every if k != "planners.bezier._construct_kernel"]
 
 
 def test_the_note_is_printed_once_and_only_when_something_will_compile(monkeypatch, capsys):
