@@ -201,15 +201,80 @@ def _curvature(power: np.ndarray, i: int, t: float) -> float:
 
 
 @numba.njit(cache=True)
-def _metrics_kernel(ctrl: np.ndarray, deg: np.ndarray, power: np.ndarray, poly: np.ndarray, tol: float,
-                    dev_tol: float):
-    """Everything :func:`shape_metrics` reports but the length, in one call:
-    ``(max_curvature, floats, g1, c1, g2, c2, deviation)``, ``floats`` packed as below."""
+def _np_sum(a: np.ndarray, lo: int, n: int) -> float:
+    """``a[lo:lo + n].sum()`` as numpy computes it for a contiguous float64 array, to the bit:
+    the identity 0.0 plus its pairwise sum (numpy's loops_utils.h: up to 128 values in
+    :func:`_block_sum`, more split in two at half, rounded down to a multiple of 8, and the
+    halves' sums added). Checked against ``np.sum`` by the tests. The halving runs on an
+    explicit stack: numba's cache does not hold recursive functions safely (a cached
+    recursive kernel crashed on load here)."""
+    if n <= 128:
+        return 0.0 + _block_sum(a, lo, n)
+    # frames: start, count, whether the right half is under way, the left half's sum
+    fs = np.empty(64, dtype=np.int64)
+    fn = np.empty(64, dtype=np.int64)
+    right = np.empty(64, dtype=np.int64)
+    left = np.empty(64)
+    top = 0
+    fs[0], fn[0] = lo, n
+    while True:
+        while fn[top] > 128:  # descend into left halves
+            h = fn[top] // 2
+            h -= h % 8
+            right[top] = 0
+            fs[top + 1], fn[top + 1] = fs[top], h
+            top += 1
+        v = _block_sum(a, fs[top], fn[top])
+        while True:  # climb with v, the sum of frame `top`
+            if top == 0:
+                return 0.0 + v
+            top -= 1
+            if right[top] == 0:  # v is the left half's: now the right half
+                left[top] = v
+                right[top] = 1
+                h = fn[top] // 2
+                h -= h % 8
+                fs[top + 1], fn[top + 1] = fs[top] + h, fn[top] - h
+                top += 1
+                break
+            v = left[top] + v
+
+
+@numba.njit(cache=True)
+def _block_sum(a: np.ndarray, lo: int, n: int) -> float:
+    """numpy's pairwise sum of at most 128 values: fewer than 8 in order; else eight interleaved
+    partial sums combined as a tree, then the rest in order."""
+    if n < 8:
+        res = 0.0
+        for i in range(lo, lo + n):
+            res += a[i]
+        return res
+    r0, r1, r2, r3 = a[lo], a[lo + 1], a[lo + 2], a[lo + 3]
+    r4, r5, r6, r7 = a[lo + 4], a[lo + 5], a[lo + 6], a[lo + 7]
+    i = 8
+    while i < n - n % 8:
+        k = lo + i
+        r0, r1, r2, r3 = r0 + a[k], r1 + a[k + 1], r2 + a[k + 2], r3 + a[k + 3]
+        r4, r5, r6, r7 = r4 + a[k + 4], r5 + a[k + 5], r6 + a[k + 6], r7 + a[k + 7]
+        i += 8
+    res = ((r0 + r1) + (r2 + r3)) + ((r4 + r5) + (r6 + r7))
+    while i < n:
+        res += a[lo + i]
+        i += 1
+    return res
+
+
+@numba.njit(cache=True)
+def _metrics_kernel(ctrl: np.ndarray, deg: np.ndarray, power: np.ndarray, lengths: np.ndarray, poly: np.ndarray,
+                    tol: float, dev_tol: float):
+    """Everything :func:`shape_metrics` reports, in one call: ``(max_curvature, floats, g1, c1,
+    g2, c2, deviation, length, heading)``, ``floats`` packed as below; ``lengths`` the pieces'
+    arc lengths, whose sum is the length (numpy's sum: :func:`_np_sum`)."""
     n = power.shape[0]
     m = max(n - 1, 0)
     # one array back to Python, not six (each costs about a microsecond): rows gap, tangent
     # jump, speed ratio, curvature jump (m each), then the pieces' turns (n) and the tangent
-    # jumps with nan as 0 (m), which numpy sums (pairwise, as the definitions do)
+    # jumps with nan as 0 (m), summed here as numpy sums them (pairwise, :func:`_np_sum`)
     out = np.empty(5 * m + n)
     turn = out[4 * m:4 * m + n]
     tj0 = out[4 * m + n:]
@@ -258,7 +323,8 @@ def _metrics_kernel(ctrl: np.ndarray, deg: np.ndarray, power: np.ndarray, poly: 
     g2 = g1 and g2
     c2 = c1 and c2
     dev = _max_deviation_kernel(ctrl, poly, dev_tol)
-    return kmax, out, g1, c1, g2, c2, dev
+    heading = _np_sum(out, 4 * m, n) + _np_sum(out, 4 * m + n, m)  # turns + tangent jumps (nan as 0)
+    return kmax, out, g1, c1, g2, c2, dev, _np_sum(lengths, 0, n), heading
 
 
 def shape_metrics(traj: Trajectory) -> ShapeMetrics:
@@ -267,16 +333,18 @@ def shape_metrics(traj: Trajectory) -> ShapeMetrics:
     Computed by compiled kernels (one call); see docs/design.md for how their values relate
     to a numpy evaluation of the same formulas.
     """
-    kmax, fl, g1, c1, g2, c2, dev = _metrics_kernel(
-        traj._ctrl, traj._deg, traj._power, traj.path.astype(np.float64),  # type: ignore[attr-defined]
+    return _shape_metrics(traj, traj.path.astype(np.float64))
+
+
+def _shape_metrics(traj: Trajectory, poly: np.ndarray) -> ShapeMetrics:
+    """:func:`shape_metrics` with ``poly``, the path as float64 (C-contiguous)."""
+    kmax, fl, g1, c1, g2, c2, dev, length, heading = _metrics_kernel(
+        traj._ctrl, traj._deg, traj._power, traj.arc_lengths(), poly,  # type: ignore[attr-defined]
         CONTINUITY_TOLERANCE, DEVIATION_TOLERANCE)
     fl.setflags(write=False)
-    n = traj.n_pieces
-    j = n - 1
-    heading = fl[4 * j:4 * j + n].sum() + fl[4 * j + n:].sum()  # turns + tangent jumps (nan as 0)
+    j = traj.n_pieces - 1
     m = object.__new__(ShapeMetrics)
-    m.__dict__.update(length=traj.length, max_curvature=float(kmax), total_heading_change=float(heading),
-                      max_deviation=float(dev), joint_gap=fl[:j], joint_tangent_jump=fl[j:2 * j],
-                      joint_speed_ratio=fl[2 * j:3 * j], joint_curvature_jump=fl[3 * j:4 * j], g1=bool(g1),
-                      c1=bool(c1), g2=bool(g2), c2=bool(c2))
+    m.__dict__.update(length=length, max_curvature=kmax, total_heading_change=heading, max_deviation=dev,
+                      joint_gap=fl[:j], joint_tangent_jump=fl[j:2 * j], joint_speed_ratio=fl[2 * j:3 * j],
+                      joint_curvature_jump=fl[3 * j:4 * j], g1=g1, c1=c1, g2=g2, c2=c2)
     return m

@@ -24,7 +24,7 @@ import numpy as np
 
 from .arrays import readonly
 from .bezier import Trajectory, _Built, _construct, as_path
-from .metrics import ShapeMetrics, shape_metrics
+from .metrics import ShapeMetrics, _shape_metrics, shape_metrics
 from .validate import ExactValidator, Verdict, judge, rounding_verdicts
 
 if TYPE_CHECKING:  # pragma: no cover
@@ -62,6 +62,7 @@ class PathWork:
         self._named: dict[object, _Built] = {}
         self._curves: dict[bytes, _Curve] = {}
         self._of_pieces: dict[int, _Curve] = {}  # id(built.pieces) -> curve (the curves keep them alive)
+        self._poly: np.ndarray | None = None  # the path as float64, for the metrics
         p = self.path
         keep = np.ones(len(p), dtype=bool)
         keep[1:] = (p[1:, 0] != p[:-1, 0]) | (p[1:, 1] != p[:-1, 1])
@@ -150,5 +151,7 @@ class PathWork:
         if curve.metrics is None:
             if curve.samples is None:
                 curve.samples, curve.lengths = traj._sampled(), traj.arc_lengths()
-            curve.metrics = shape_metrics(traj)
+            if self._poly is None:
+                self._poly = self.path.astype(np.float64)
+            curve.metrics = _shape_metrics(traj, self._poly)
         return curve.metrics

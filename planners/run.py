@@ -167,12 +167,13 @@ def _approach(work: PathWork, path: np.ndarray, name: str, driver: str | None,
     exact = work.exact_verdicts(traj)
     timing["exact_s"] += clock() - t1
     timing["rounding_s"] += t1 - t
-    both = {"rounding": rounding, "exact": exact}
-    verdicts = {(v, safety): both[v][0 if safety else 1] for v, safety in VERDICT_KEYS}
+    verdicts = dict(zip(VERDICT_KEYS, (*rounding, *exact)))  # VERDICT_KEYS' order: rounding, exact; with, without
     t = clock()
     metrics = work.metrics(traj)
     timing["metrics_s"] += clock() - t
-    return ApproachRecord(traj, metrics, verdicts)
+    rec = object.__new__(ApproachRecord)  # a frozen dataclass's __init__ costs a microsecond
+    rec.__dict__.update(trajectory=traj, metrics=metrics, verdicts=verdicts)
+    return rec
 
 
 def warm_approaches() -> None:

@@ -117,8 +117,7 @@ def smooth(
             raise PlanningError("work: the PathWork was built for another environment")
     if approach in PLAIN_APPROACHES:
         w = work if work is not None else PathWork(env, path)
-        built = w.named(approach, lambda: flat_plain_fractions(approach, w.segments, max(len(w.path) - 1, 0)))
-        return w.trajectory(approach, built)
+        return w.trajectory(approach, _plain(w, approach))
     if env is None:
         raise PlanningError(f"env: approach {approach!r} validates as it goes and needs the environment (env=...)")
     if isinstance(max_iterations, bool) or not isinstance(max_iterations, (int, np.integer)) or max_iterations < 0:
@@ -137,12 +136,18 @@ def smooth(
 _NONE = readonly(np.zeros(0, dtype=np.int64))
 
 
+def _plain(work: PathWork, approach: str):
+    """The pieces of a fixed approach on ``work``'s path, constructed once."""
+    return work.named(approach, lambda: flat_plain_fractions(approach, work.segments, max(len(work.path) - 1, 0)))
+
+
 def _adaptive(work: PathWork, driver: str, safety: bool, max_iterations: int) -> Trajectory:
     corners = readonly(work.corners)
     history: list[AdaptiveStep] = []
     it = 0
     while True:
-        built = work.named(("equal", 2 + it), lambda: _equal_fractions(work, 2 + it))
+        # iteration 0 is bezier4 (2 equal points, 0.25 and 0.75, on every segment): its very pieces
+        built = _plain(work, "bezier4") if it == 0 else work.named(("equal", 2 + it), lambda: _equal_fractions(work, 2 + it))
         ok = work.verdict(work.trajectory("adaptive", built, driver=driver), driver, safety).ok
         history.append(AdaptiveStep._of(it, built.pieces, built.fractions, corners if it else _NONE, ok))
         if ok or it >= max_iterations or len(corners) == 0:
@@ -190,7 +195,11 @@ def _adaptive_corner(work: PathWork, driver: str, safety: bool, max_iterations: 
     tightened = _NONE
     it = 0
     while True:
-        built = work.named(("corner", level.tobytes()), lambda: _corner_fractions(work, level))
+        # level 0 everywhere is bezier4 (g(0) = 0.25, 1 - g(0) = 0.75 on every segment) when there are corners
+        if it == 0 and len(corners):
+            built = _plain(work, "bezier4")
+        else:
+            built = work.named(("corner", level.tobytes()), lambda: _corner_fractions(work, level))
         traj = work.trajectory("adaptive_corner", built, driver=driver)
         verdict = work.verdict(traj, driver, safety)
         history.append(AdaptiveStep._of(it, built.pieces, built.fractions, tightened, verdict.ok))

@@ -814,21 +814,30 @@ def judge(ev: ExactValidator, traj: Trajectory) -> tuple[tuple[Verdict, Verdict]
         traj._ctrl, traj._deg, traj._power, *rasters, CONTACT_TOLERANCE)  # type: ignore[attr-defined]
     pts = traj._adopt_samples(fl, idx)
     cls.setflags(write=False)
+    r_with, r_without, e_with, e_without = cls
+    rounding = (Verdict._of("rounding", True, bad_with == 0, pts, r_with, _NAN, _EMPTY2, _EMPTY3),
+                Verdict._of("rounding", False, bad_without == 0, pts, r_without, _NAN, _EMPTY2, _EMPTY3))
+    if cs == 0 and cn == 0:  # free either way: no contacts to unpack
+        return rounding, (Verdict._of("exact", True, True, pts, e_with, _free(clear_s), _EMPTY2, _EMPTY3),
+                          Verdict._of("exact", False, True, pts, e_without, _free(clear_n), _EMPTY2, _EMPTY3))
     ex.setflags(write=False)
-    rounding = (Verdict._of("rounding", True, bad_with == 0, pts, cls[0], _NAN, _EMPTY2, _EMPTY3),
-                Verdict._of("rounding", False, bad_without == 0, pts, cls[1], _NAN, _EMPTY2, _EMPTY3))
     m = 3 * (cs + cn)
     iv = (ex[:3 * cs].reshape(cs, 3), ex[3 * cs:m].reshape(cn, 3))
     mid = (ex[m:m + 2 * cs].reshape(cs, 2), ex[m + 2 * cs:].reshape(cn, 2))
     exact = []
-    for k, (c, clear) in enumerate(((cs, clear_s), (cn, clear_n))):
+    for k, (c, clear, row) in enumerate(((cs, clear_s, e_with), (cn, clear_n, e_without))):
         if c == 0:
-            if clear <= 0.0:  # pragma: no cover - only within CONTACT_TOLERANCE of a square
-                clear = CONTACT_TOLERANCE
-            exact.append(Verdict._of("exact", k == 0, True, pts, cls[2 + k], float(clear), _EMPTY2, _EMPTY3))
+            exact.append(Verdict._of("exact", k == 0, True, pts, row, _free(clear), _EMPTY2, _EMPTY3))
         else:
-            exact.append(Verdict._of("exact", k == 0, False, pts, cls[2 + k], 0.0, mid[k], iv[k]))
+            exact.append(Verdict._of("exact", k == 0, False, pts, row, 0.0, mid[k], iv[k]))
     return rounding, (exact[0], exact[1])
+
+
+def _free(clear: float) -> float:
+    """The clearance of a curve without contacts: positive (a touch within CONTACT_TOLERANCE is no contact)."""
+    if clear <= 0.0:  # pragma: no cover - only within CONTACT_TOLERANCE of a square
+        return CONTACT_TOLERANCE
+    return clear
 
 
 # A few recently used validators, so validate_exact() does not rebuild the geometry

@@ -269,3 +269,17 @@ def test_compiled_metrics_agree_with_numpy_within_the_documented_ulps(k):
         assert _ulps(m.joint_curvature_jump, ref["joint_curvature_jump"], ref["curvature_scale"]) <= ULPS
         tol = CONTINUITY_TOLERANCE
         assert m.g1 == bool(np.all(ref["joint_gap"] <= tol) and np.all(np.nan_to_num(ref["joint_tangent_jump"], nan=np.inf) <= tol))
+
+
+def test_the_kernels_sum_as_numpy_sums():
+    """_np_sum is numpy's pairwise summation to the bit (the metrics' length must equal
+    ``Trajectory.length``, a numpy sum): every length up to 1100 (blocks of 8, the 128-value
+    leaves, halving at multiples of 8, several levels deep), values over 20 orders of magnitude,
+    at an offset into a larger array. Summing in order, or halving anywhere else, fails it."""
+    from planners.metrics import _np_sum
+
+    rng = np.random.default_rng(11)
+    for n in range(1100):
+        a = rng.random(n) * 10.0 ** rng.integers(-10, 10, n)
+        b = np.concatenate([rng.random(3), a, rng.random(2)])
+        assert np.float64(_np_sum(b, 3, n)).tobytes() == np.float64(a.sum()).tobytes(), n
