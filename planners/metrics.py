@@ -77,6 +77,21 @@ class ShapeMetrics(ValueEq):
 
 
 @numba.njit(cache=True)
+def _seg_d2(px: float, py: float, poly: np.ndarray, j: int) -> float:
+    """Squared distance from ``(px, py)`` to segment ``j`` of ``poly`` (``poly[j]`` to ``poly[j + 1]``,
+    the last point alone for the one segment of a one-point polyline)."""
+    k = poly.shape[0]
+    sx, sy = poly[j, 0], poly[j, 1]
+    ex, ey = poly[min(j + 1, k - 1), 0] - sx, poly[min(j + 1, k - 1), 1] - sy
+    L2 = ex * ex + ey * ey
+    u = 0.0
+    if L2 > 0.0:
+        u = min(max(((px - sx) * ex + (py - sy) * ey) / L2, 0.0), 1.0)
+    dx, dy = px - sx - u * ex, py - sy - u * ey
+    return dx * dx + dy * dy
+
+
+@numba.njit(cache=True)
 def _hull_bound(ax: float, ay: float, mx: float, my: float, bx: float, by: float,
                 poly: np.ndarray, segs: np.ndarray, ns: int) -> tuple[float, float, float]:
     """For the triangle ``(a, m, b)``: ``f(a)``, ``f(b)`` and ``min_j max_v d_j(v)`` over its
@@ -84,28 +99,54 @@ def _hull_bound(ax: float, ay: float, mx: float, my: float, bx: float, by: float
     ``f = min_j d_j`` the distance to the polyline; ``j`` runs over ``segs[:ns]``, which must
     hold every segment that can attain one of the three minima (all of them, or
     :func:`_near_segments`)."""
-    k = poly.shape[0]
     fa = fb = ub = np.inf
     for q in range(ns):
         j = segs[q]
-        sx, sy = poly[j, 0], poly[j, 1]
-        ex, ey = poly[min(j + 1, k - 1), 0] - sx, poly[min(j + 1, k - 1), 1] - sy
-        L2 = ex * ex + ey * ey
-        worst = 0.0
-        for v in range(3):
-            px, py = (ax, ay) if v == 0 else ((mx, my) if v == 1 else (bx, by))
-            u = 0.0
-            if L2 > 0.0:
-                u = min(max(((px - sx) * ex + (py - sy) * ey) / L2, 0.0), 1.0)
-            dx, dy = px - sx - u * ex, py - sy - u * ey
-            d = dx * dx + dy * dy
-            worst = max(worst, d)
-            if v == 0:
-                fa = min(fa, d)
-            elif v == 2:
-                fb = min(fb, d)
-        ub = min(ub, worst)
+        da = _seg_d2(ax, ay, poly, j)
+        db = _seg_d2(bx, by, poly, j)
+        fa = min(fa, da)
+        fb = min(fb, db)
+        ub = min(ub, max(max(max(0.0, da), _seg_d2(mx, my, poly, j)), db))
     return np.sqrt(fa), np.sqrt(fb), np.sqrt(ub)
+
+
+@numba.njit(cache=True)
+def _piece_bound(ctrl: np.ndarray, i: int, poly: np.ndarray, seed: int) -> tuple[float, float, float, int]:
+    """:func:`_hull_bound` of the whole piece ``i`` (its control triangle) over every segment of
+    ``poly``, and the segment attaining the bound. Segment ``seed`` (the previous piece's, say)
+    first; then a segment whose box is farther from the triangle's box than the bound so far
+    is skipped, with the margins of :func:`_near_segments`: its distances exceed the three
+    minima, which are therefore the same to the bit."""
+    nseg = max(poly.shape[0] - 1, 1)
+    k = poly.shape[0]
+    ax, ay, mx, my, bx, by = ctrl[i, 0, 0], ctrl[i, 0, 1], ctrl[i, 1, 0], ctrl[i, 1, 1], ctrl[i, 2, 0], ctrl[i, 2, 1]
+    x_lo, x_hi = min(ax, min(mx, bx)), max(ax, max(mx, bx))
+    y_lo, y_hi = min(ay, min(my, by)), max(ay, max(my, by))
+    slack = 1e-12 * (1.0 + max(max(abs(x_lo), abs(x_hi)), max(abs(y_lo), abs(y_hi))))
+    fa = fb = ub = np.inf
+    arg = min(max(seed, 0), nseg - 1)
+    for q in range(-1, nseg):
+        j = arg if q < 0 else q
+        if q >= 0:
+            if j == arg:
+                continue  # visited first
+            e = min(j + 1, k - 1)
+            gx = max(0.0, max(min(poly[j, 0], poly[e, 0]) - x_hi, x_lo - max(poly[j, 0], poly[e, 0])))
+            gy = max(0.0, max(min(poly[j, 1], poly[e, 1]) - y_hi, y_lo - max(poly[j, 1], poly[e, 1])))
+            gx, gy = max(0.0, gx - slack), max(0.0, gy - slack)
+            lim = np.sqrt(ub) * (1.0 + 1e-9)
+            if gx * gx + gy * gy > lim * lim:
+                continue
+        da = _seg_d2(ax, ay, poly, j)
+        db = _seg_d2(bx, by, poly, j)
+        fa = min(fa, da)
+        fb = min(fb, db)
+        worst = max(max(max(0.0, da), _seg_d2(mx, my, poly, j)), db)
+        if worst < ub:
+            ub = worst
+            if q >= 0:
+                arg = j
+    return np.sqrt(fa), np.sqrt(fb), np.sqrt(ub), arg
 
 
 @numba.njit(cache=True)
@@ -161,15 +202,13 @@ def _max_deviation_kernel(ctrl: np.ndarray, poly: np.ndarray, tol: float) -> flo
     best = 0.0
     n = ctrl.shape[0]
     nseg = max(poly.shape[0] - 1, 1)
-    every = np.empty(nseg, dtype=np.int64)  # every segment (a loop: np.arange costs compile time)
-    for j in range(nseg):
-        every[j] = j
     near = np.empty((n, nseg), dtype=np.int64)  # per piece, the segments that matter on its sub-arcs
     nnear = np.empty(n, dtype=np.int64)
     heap = [(-np.inf, 0, 0.0, 0.0)]  # (-bound, piece, t0, t1); numba types the list by its first item
     heap.pop()
+    seed = 0
     for i in range(n):
-        fa, fb, ub = _subarc(ctrl, i, 0.0, 1.0, poly, every, nseg)
+        fa, fb, ub, seed = _piece_bound(ctrl, i, poly, seed)
         best = max(best, fa, fb)
         heapq.heappush(heap, (-ub, i, 0.0, 1.0))
         nnear[i] = _near_segments(ctrl, i, poly, ub, near[i])
