@@ -63,13 +63,12 @@ class PathWork:
         self._curves: dict[bytes, _Curve] = {}
         self._of_pieces: dict[int, _Curve] = {}  # id(built.pieces) -> curve (the curves keep them alive)
         self._poly: np.ndarray | None = None  # the path as float64, for the metrics
-        p = self.path
-        keep = np.ones(len(p), dtype=bool)
-        keep[1:] = (p[1:, 0] != p[:-1, 0]) | (p[1:, 1] != p[:-1, 1])
+        pl = self.path.tolist()  # a few dozen waypoints: lists beat numpy's per-call cost
+        keep = [i for i in range(1, len(pl)) if pl[i] != pl[i - 1]]  # waypoints that repeat no other
         #: Indices of the path's non-zero-length segments.
-        self.segments = np.flatnonzero(keep[1:])
+        self.segments = np.array([i - 1 for i in keep], dtype=np.int64)
         #: Indices into ``path`` of the interior waypoints of its repeat-free version (the corners).
-        self.corners = np.flatnonzero(keep)[1:-1].astype(np.int64)
+        self.corners = np.array(keep[:-1], dtype=np.int64)
 
     @property
     def exact(self) -> ExactValidator:

@@ -18,7 +18,7 @@ from .grid import Environment
 from .metrics import ShapeMetrics, shape_metrics
 from .search import plan
 from .search_result import SearchResult
-from .smoothing import smooth
+from .smoothing import _smooth
 from .pathwork import PathWork
 from .validate import ExactValidator, Verdict
 
@@ -131,7 +131,7 @@ def make_run(
         work = PathWork(env, res.path, ExactValidator(env))  # shared by every approach: see planners.pathwork
         timing["exact_s"] += clock() - t
         for name, driver in pairs:
-            records.append(_approach(work, res.path, name, driver, timing))
+            records.append(_approach(work, name, driver, timing))
     timing["total_s"] = clock() - t0
     rid = run_id or run_id_for(env, start, goal, algorithm, weights, risk)
     return Run(
@@ -150,16 +150,15 @@ def make_run(
     )
 
 
-def _approach(work: PathWork, path: np.ndarray, name: str, driver: str | None,
-              timing: dict[str, float]) -> ApproachRecord:
-    """Smooth ``path`` with one approach, validate it four ways and measure it; adds the seconds to ``timing``.
+def _approach(work: PathWork, name: str, driver: str | None, timing: dict[str, float]) -> ApproachRecord:
+    """Smooth ``work``'s path with one approach, validate it four ways and measure it; adds the seconds to ``timing``.
 
     ``work`` is the run's :class:`~planners.pathwork.PathWork`: what two approaches share is
     built once and charged to the phase that asks for it first.
     """
     clock = time.perf_counter
     t = clock()
-    traj = smooth(path, name, env=work.env, driver=driver, work=work)
+    traj = _smooth(work, name, driver)  # smooth() of a canonical pair (as_smoothings) on the run's own work
     timing["smooth_s"] += clock() - t
     t = clock()
     rounding = work.rounding(traj)
@@ -189,7 +188,7 @@ def warm_approaches() -> None:
     work = PathWork(env, path, ExactValidator(env))
     timing = dict.fromkeys(("smooth_s", "rounding_s", "exact_s", "metrics_s"), 0.0)
     for name, driver in DEFAULT_SMOOTHINGS:
-        _approach(work, path, name, driver, timing)
+        _approach(work, name, driver, timing)
 
 
 def unplannable_run(env: Environment, *, algorithm: str, weights, risk: str, run_id: str,

@@ -116,8 +116,7 @@ def smooth(
         elif work.env is not env:
             raise PlanningError("work: the PathWork was built for another environment")
     if approach in PLAIN_APPROACHES:
-        w = work if work is not None else PathWork(env, path)
-        return w.trajectory(approach, _plain(w, approach))
+        return _smooth(work if work is not None else PathWork(env, path), approach, None)
     if env is None:
         raise PlanningError(f"env: approach {approach!r} validates as it goes and needs the environment (env=...)")
     if isinstance(max_iterations, bool) or not isinstance(max_iterations, (int, np.integer)) or max_iterations < 0:
@@ -128,9 +127,18 @@ def smooth(
         work = PathWork(env, path, exact)
     elif exact is not None and work.exact is not exact:
         raise PlanningError("exact: the PathWork holds another ExactValidator")
+    return _smooth(work, approach, driver, bool(safety), int(max_iterations))
+
+
+def _smooth(work: PathWork, approach: str, driver: str | None, safety: bool = True,
+            max_iterations: int = DEFAULT_MAX_ITERATIONS) -> Trajectory:
+    """:func:`smooth` of ``work``'s path, unchecked: a canonical ``(approach, driver)`` pair
+    (:func:`planners.bezier.check_smoothing`), and ``work`` with an environment for an adaptive one."""
+    if approach in PLAIN_APPROACHES:
+        return work.trajectory(approach, _plain(work, approach))
     if approach == "adaptive":
-        return _adaptive(work, driver, bool(safety), int(max_iterations))
-    return _adaptive_corner(work, driver, bool(safety), int(max_iterations))
+        return _adaptive(work, driver, safety, max_iterations)  # type: ignore[arg-type]
+    return _adaptive_corner(work, driver, safety, max_iterations)  # type: ignore[arg-type]
 
 
 _NONE = readonly(np.zeros(0, dtype=np.int64))
