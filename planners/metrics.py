@@ -77,21 +77,6 @@ class ShapeMetrics(ValueEq):
 
 
 @numba.njit(cache=True)
-def _seg_d2(px: float, py: float, poly: np.ndarray, j: int) -> float:
-    """Squared distance from ``(px, py)`` to segment ``j`` of ``poly`` (``poly[j]`` to ``poly[j + 1]``,
-    the last point alone for the one segment of a one-point polyline)."""
-    k = poly.shape[0]
-    sx, sy = poly[j, 0], poly[j, 1]
-    ex, ey = poly[min(j + 1, k - 1), 0] - sx, poly[min(j + 1, k - 1), 1] - sy
-    L2 = ex * ex + ey * ey
-    u = 0.0
-    if L2 > 0.0:
-        u = min(max(((px - sx) * ex + (py - sy) * ey) / L2, 0.0), 1.0)
-    dx, dy = px - sx - u * ex, py - sy - u * ey
-    return dx * dx + dy * dy
-
-
-@numba.njit(cache=True)
 def _hull_bound(ax: float, ay: float, mx: float, my: float, bx: float, by: float,
                 poly: np.ndarray, segs: np.ndarray, ns: int) -> tuple[float, float, float]:
     """For the triangle ``(a, m, b)``: ``f(a)``, ``f(b)`` and ``min_j max_v d_j(v)`` over its
@@ -99,54 +84,28 @@ def _hull_bound(ax: float, ay: float, mx: float, my: float, bx: float, by: float
     ``f = min_j d_j`` the distance to the polyline; ``j`` runs over ``segs[:ns]``, which must
     hold every segment that can attain one of the three minima (all of them, or
     :func:`_near_segments`)."""
+    k = poly.shape[0]
     fa = fb = ub = np.inf
     for q in range(ns):
         j = segs[q]
-        da = _seg_d2(ax, ay, poly, j)
-        db = _seg_d2(bx, by, poly, j)
-        fa = min(fa, da)
-        fb = min(fb, db)
-        ub = min(ub, max(max(max(0.0, da), _seg_d2(mx, my, poly, j)), db))
+        sx, sy = poly[j, 0], poly[j, 1]
+        ex, ey = poly[min(j + 1, k - 1), 0] - sx, poly[min(j + 1, k - 1), 1] - sy
+        L2 = ex * ex + ey * ey
+        worst = 0.0
+        for v in range(3):
+            px, py = (ax, ay) if v == 0 else ((mx, my) if v == 1 else (bx, by))
+            u = 0.0
+            if L2 > 0.0:
+                u = min(max(((px - sx) * ex + (py - sy) * ey) / L2, 0.0), 1.0)
+            dx, dy = px - sx - u * ex, py - sy - u * ey
+            d = dx * dx + dy * dy
+            worst = max(worst, d)
+            if v == 0:
+                fa = min(fa, d)
+            elif v == 2:
+                fb = min(fb, d)
+        ub = min(ub, worst)
     return np.sqrt(fa), np.sqrt(fb), np.sqrt(ub)
-
-
-@numba.njit(cache=True)
-def _piece_bound(ctrl: np.ndarray, i: int, poly: np.ndarray, seed: int) -> tuple[float, float, float, int]:
-    """:func:`_hull_bound` of the whole piece ``i`` (its control triangle) over every segment of
-    ``poly``, and the segment attaining the bound. Segment ``seed`` (the previous piece's, say)
-    first; then a segment whose box is farther from the triangle's box than the bound so far
-    is skipped, with the margins of :func:`_near_segments`: its distances exceed the three
-    minima, which are therefore the same to the bit."""
-    nseg = max(poly.shape[0] - 1, 1)
-    k = poly.shape[0]
-    ax, ay, mx, my, bx, by = ctrl[i, 0, 0], ctrl[i, 0, 1], ctrl[i, 1, 0], ctrl[i, 1, 1], ctrl[i, 2, 0], ctrl[i, 2, 1]
-    x_lo, x_hi = min(ax, min(mx, bx)), max(ax, max(mx, bx))
-    y_lo, y_hi = min(ay, min(my, by)), max(ay, max(my, by))
-    slack = 1e-12 * (1.0 + max(max(abs(x_lo), abs(x_hi)), max(abs(y_lo), abs(y_hi))))
-    fa = fb = ub = np.inf
-    arg = min(max(seed, 0), nseg - 1)
-    for q in range(-1, nseg):
-        j = arg if q < 0 else q
-        if q >= 0:
-            if j == arg:
-                continue  # visited first
-            e = min(j + 1, k - 1)
-            gx = max(0.0, max(min(poly[j, 0], poly[e, 0]) - x_hi, x_lo - max(poly[j, 0], poly[e, 0])))
-            gy = max(0.0, max(min(poly[j, 1], poly[e, 1]) - y_hi, y_lo - max(poly[j, 1], poly[e, 1])))
-            gx, gy = max(0.0, gx - slack), max(0.0, gy - slack)
-            lim = np.sqrt(ub) * (1.0 + 1e-9)
-            if gx * gx + gy * gy > lim * lim:
-                continue
-        da = _seg_d2(ax, ay, poly, j)
-        db = _seg_d2(bx, by, poly, j)
-        fa = min(fa, da)
-        fb = min(fb, db)
-        worst = max(max(max(0.0, da), _seg_d2(mx, my, poly, j)), db)
-        if worst < ub:
-            ub = worst
-            if q >= 0:
-                arg = j
-    return np.sqrt(fa), np.sqrt(fb), np.sqrt(ub), arg
 
 
 @numba.njit(cache=True)
@@ -202,13 +161,15 @@ def _max_deviation_kernel(ctrl: np.ndarray, poly: np.ndarray, tol: float) -> flo
     best = 0.0
     n = ctrl.shape[0]
     nseg = max(poly.shape[0] - 1, 1)
+    every = np.empty(nseg, dtype=np.int64)  # every segment (a loop: np.arange costs compile time)
+    for j in range(nseg):
+        every[j] = j
     near = np.empty((n, nseg), dtype=np.int64)  # per piece, the segments that matter on its sub-arcs
     nnear = np.empty(n, dtype=np.int64)
     heap = [(-np.inf, 0, 0.0, 0.0)]  # (-bound, piece, t0, t1); numba types the list by its first item
     heap.pop()
-    seed = 0
     for i in range(n):
-        fa, fb, ub, seed = _piece_bound(ctrl, i, poly, seed)
+        fa, fb, ub = _subarc(ctrl, i, 0.0, 1.0, poly, every, nseg)
         best = max(best, fa, fb)
         heapq.heappush(heap, (-ub, i, 0.0, 1.0))
         nnear[i] = _near_segments(ctrl, i, poly, ub, near[i])
@@ -241,42 +202,11 @@ def _curvature(power: np.ndarray, i: int, t: float) -> float:
 
 @numba.njit(cache=True)
 def _np_sum(a: np.ndarray, lo: int, n: int) -> float:
-    """``a[lo:lo + n].sum()`` as numpy computes it for a contiguous float64 array, to the bit:
-    the identity 0.0 plus its pairwise sum (numpy's loops_utils.h: up to 128 values in
-    :func:`_block_sum`, more split in two at half, rounded down to a multiple of 8, and the
-    halves' sums added). Checked against ``np.sum`` by the tests. The halving runs on an
-    explicit stack: numba's cache does not hold recursive functions safely (a cached
-    recursive kernel crashed on load here)."""
-    if n <= 128:
-        return 0.0 + _block_sum(a, lo, n)
-    # frames: start, count, whether the right half is under way, the left half's sum
-    fs = np.empty(64, dtype=np.int64)
-    fn = np.empty(64, dtype=np.int64)
-    right = np.empty(64, dtype=np.int64)
-    left = np.empty(64)
-    top = 0
-    fs[0], fn[0] = lo, n
-    while True:
-        while fn[top] > 128:  # descend into left halves
-            h = fn[top] // 2
-            h -= h % 8
-            right[top] = 0
-            fs[top + 1], fn[top + 1] = fs[top], h
-            top += 1
-        v = _block_sum(a, fs[top], fn[top])
-        while True:  # climb with v, the sum of frame `top`
-            if top == 0:
-                return 0.0 + v
-            top -= 1
-            if right[top] == 0:  # v is the left half's: now the right half
-                left[top] = v
-                right[top] = 1
-                h = fn[top] // 2
-                h -= h % 8
-                fs[top + 1], fn[top + 1] = fs[top] + h, fn[top] - h
-                top += 1
-                break
-            v = left[top] + v
+    """``a[lo:lo + n].sum()`` as numpy computes it for a contiguous float64 array of at most 128
+    values, to the bit: the identity 0.0 plus its pairwise sum (numpy's loops_utils.h,
+    :func:`_block_sum`); nan for more values (numpy halves those: :func:`_shape_metrics` then
+    sums with numpy itself). Checked against ``np.sum`` by the tests."""
+    return 0.0 + _block_sum(a, lo, n) if n <= 128 else np.nan
 
 
 @numba.njit(cache=True)
@@ -382,6 +312,8 @@ def _shape_metrics(traj: Trajectory, poly: np.ndarray) -> ShapeMetrics:
         CONTINUITY_TOLERANCE, DEVIATION_TOLERANCE)
     fl.setflags(write=False)
     j = traj.n_pieces - 1
+    if length != length or heading != heading:  # more than 128 pieces: numpy's own sums (_np_sum)
+        length, heading = traj.length, float(fl[4 * j:4 * j + j + 1].sum() + fl[5 * j + 1:].sum())
     m = object.__new__(ShapeMetrics)
     m.__dict__.update(length=length, max_curvature=kmax, total_heading_change=heading, max_deviation=dev,
                       joint_gap=fl[:j], joint_tangent_jump=fl[j:2 * j], joint_speed_ratio=fl[2 * j:3 * j],

@@ -273,13 +273,27 @@ def test_compiled_metrics_agree_with_numpy_within_the_documented_ulps(k):
 
 def test_the_kernels_sum_as_numpy_sums():
     """_np_sum is numpy's pairwise summation to the bit (the metrics' length must equal
-    ``Trajectory.length``, a numpy sum): every length up to 1100 (blocks of 8, the 128-value
-    leaves, halving at multiples of 8, several levels deep), values over 20 orders of magnitude,
-    at an offset into a larger array. Summing in order, or halving anywhere else, fails it."""
+    ``Trajectory.length``, a numpy sum): every length up to its 128 (blocks of 8, the rest in
+    order), values over 20 orders of magnitude, at an offset into a larger array; nan beyond,
+    where the metrics take numpy's own sums. Summing in order, or in blocks of 4, fails it."""
     from planners.metrics import _np_sum
 
     rng = np.random.default_rng(11)
-    for n in range(1100):
+    for n in range(129):
         a = rng.random(n) * 10.0 ** rng.integers(-10, 10, n)
         b = np.concatenate([rng.random(3), a, rng.random(2)])
         assert np.float64(_np_sum(b, 3, n)).tobytes() == np.float64(a.sum()).tobytes(), n
+    assert math.isnan(_np_sum(rng.random(140), 3, 129))
+
+
+def test_metrics_of_a_curve_of_more_than_128_pieces_sum_as_numpy():
+    """Past the kernel's 128 values the metrics take numpy's sums: length and heading still equal
+    the numpy evaluation to the bit (a zigzag of 80 corners: bezier4 has 241 pieces)."""
+    path = np.array([[i, (i % 2) * 3] for i in range(81)], dtype=np.int64)
+    traj = smooth(path, "bezier4")
+    assert traj.n_pieces > 128
+    m = shape_metrics(traj)
+    assert m.length == traj.length
+    ref = _numpy_reference(traj)
+    assert _ulps(m.total_heading_change, ref["total_heading_change"]) <= ULPS
+    assert not math.isnan(m.total_heading_change)
