@@ -215,7 +215,7 @@ def path_fractions(approach: str, path: np.ndarray) -> tuple[np.ndarray, ...]:
 def flat_plain_fractions(approach: str, segments: np.ndarray, n_segments: int) -> tuple[np.ndarray, np.ndarray]:
     """The one rule of :func:`plain_fractions`, flat: over the non-zero segments ``segments``
     (indices among ``n_segments``), the fractions in segment order and each segment's count."""
-    f = equal_fractions(1 if approach in ("bezier1", "bezier3") else 2)
+    f = _HALF if approach in ("bezier1", "bezier3") else _QUARTERS  # equal_fractions(1), (2)
     counts = np.zeros(n_segments, dtype=np.int64)
     counts[segments] = f.size
     with_points = len(segments)
@@ -223,6 +223,10 @@ def flat_plain_fractions(approach: str, segments: np.ndarray, n_segments: int) -
         counts[segments[0]] = counts[segments[-1]] = 0
         with_points = max(with_points - 2, 0)
     return repeat_fractions(f, with_points), counts
+
+
+_HALF = readonly(equal_fractions(1))
+_QUARTERS = readonly(equal_fractions(2))
 
 
 def repeat_fractions(f: np.ndarray, n: int) -> np.ndarray:
@@ -301,7 +305,7 @@ def _construct(path: np.ndarray, F: np.ndarray, counts: np.ndarray) -> _Built:
     deg, corners = ints[n:2 * n], ints[2 * n:3 * n]
     il = ints.tolist()
     pieces = tuple([st[a:a + d + 1] for a, d in zip(il[:n], il[n:2 * n])])
-    F = readonly(F, np.float64)
+    F.setflags(write=False)  # C-contiguous float64 already (the kernel took it)
     used = il[3 * n:]
     out = []
     o = 0

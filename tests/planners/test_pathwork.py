@@ -142,6 +142,43 @@ def test_true_classes_on_borders_and_corners():
             assert cls == want, (x, y, safety)
 
 
+def _true_class_oracle(env: Environment, x: float, y: float, safety: bool) -> int:
+    """The true class by brute force: every closed square that holds the point."""
+    hit = set()
+    for r in range(int(math.floor(y)) - 1, int(math.floor(y)) + 3):
+        for c in range(int(math.floor(x)) - 1, int(math.floor(x)) + 3):
+            if c - 0.5 <= x <= c + 0.5 and r - 0.5 <= y <= r + 0.5:
+                hit.add("out" if not env.inside(c, r) else int(env.classes[r, c]))
+    return (BLOCKED_HIT if BLOCKED in hit else BUFFER_HIT if (BUFFER in hit and safety)
+            else OUTSIDE if "out" in hit else OK)
+
+
+def test_one_pass_gives_both_validators_classes_on_borders_ties_and_inside():
+    """The judge kernel's classes (one look-up for a point strictly inside a square, the full
+    rules on a border) against the per-point rounding oracle and the brute-force true class:
+    points inside cells, on cell borders and corners (x + ½ integral, where rint ties to even
+    and two or four squares hold the point), off the map, next to blocked and buffer cells.
+    Treating a border point as inside its floor(x + ½) cell, or rounding half up, fails it."""
+    from planners.validate import _sample_classes
+
+    env = Environment.from_ascii("#....\n.....\n..#..\n.....", buffer=1)
+    rng = np.random.default_rng(5)
+    inside = rng.uniform(-1.0, 5.0, size=(300, 2))
+    halves = np.arange(-1.5, 6.0, 0.5)
+    grid = np.array([(x, y) for x in halves for y in halves])  # borders, corners, centres, ties
+    mixed = np.column_stack([rng.choice(halves, 200), rng.uniform(-1.0, 5.0, 200)])
+    pts = np.concatenate([inside, grid, mixed, mixed[:, ::-1]])
+    fl = np.concatenate([rng.random(3), pts.ravel()])
+    cls, bad_with, bad_without = _sample_classes(fl, 3, len(pts), env.classes)
+    for safety, row in ((True, 0), (False, 1)):
+        want = _rounding_oracle(env, pts, safety)
+        assert np.array_equal(cls[row], want), safety
+        assert (bad_with, bad_without)[row] == int(np.count_nonzero(want))
+        truth = np.array([_true_class_oracle(env, x, y, safety) for x, y in pts], dtype=np.uint8)
+        assert np.array_equal(cls[2 + row], truth), safety
+    assert len(grid) > 200 and np.any(cls[0] != cls[2])  # the borders did make the validators differ
+
+
 # ------------------------------------------------------------------ pruned searches, brute force
 def _clearance_brute(power: np.ndarray, forb: np.ndarray) -> float:
     """min over every monotone part and every forbidden square (and the outside) of the exact distance."""
@@ -297,3 +334,15 @@ def test_metrics_of_a_curve_of_more_than_128_pieces_sum_as_numpy():
     ref = _numpy_reference(traj)
     assert _ulps(m.total_heading_change, ref["total_heading_change"]) <= ULPS
     assert not math.isnan(m.total_heading_change)
+
+
+def test_work_finds_the_segments_and_corners_of_paths_with_repeated_waypoints():
+    """PathWork's non-zero segments and corners, against a hand-worked path: repeats at the
+    start, inside and at the end, one corner straight (collinear), and a lone point."""
+    path = np.array([[0, 0], [0, 0], [2, 0], [2, 0], [2, 0], [2, 3], [4, 3], [6, 3], [6, 3]])
+    work = PathWork(None, path)
+    assert work.segments.tolist() == [1, 4, 5, 6]  # (0,0)->(2,0), (2,0)->(2,3), ->(4,3), ->(6,3)
+    assert work.corners.tolist() == [2, 5, 6]  # (2,0) first reached at 2, (2,3) at 5, (4,3) at 6
+    assert work.segments.dtype == work.corners.dtype == np.int64
+    lone = PathWork(None, [[1, 1], [1, 1]])
+    assert lone.segments.tolist() == [] and lone.corners.tolist() == []
