@@ -293,7 +293,10 @@ def _metrics_kernel(ctrl: np.ndarray, deg: np.ndarray, power: np.ndarray, length
     c2 = c1 and c2
     dev = _max_deviation_kernel(ctrl, poly, dev_tol)
     heading = _np_sum(out, 4 * m, n) + _np_sum(out, 4 * m + n, m)  # turns + tangent jumps (nan as 0)
-    return kmax, out, g1, c1, g2, c2, dev, _np_sum(lengths, 0, n), heading
+    lens = np.empty(n)  # a copy of the (read-only) lengths, so that _np_sum compiles once, for `out`'s type
+    for i in range(n):
+        lens[i] = lengths[i]
+    return kmax, out, g1, c1, g2, c2, dev, _np_sum(lens, np.int64(0), n), heading
 
 
 def shape_metrics(traj: Trajectory) -> ShapeMetrics:
