@@ -203,21 +203,17 @@ def _curvature(power: np.ndarray, i: int, t: float) -> float:
 @numba.njit(cache=True)
 def _np_sum(a: np.ndarray, lo: int, n: int) -> float:
     """``a[lo:lo + n].sum()`` as numpy computes it for a contiguous float64 array of at most 128
-    values, to the bit: the identity 0.0 plus its pairwise sum (numpy's loops_utils.h,
-    :func:`_block_sum`); nan for more values (numpy halves those: :func:`_shape_metrics` then
-    sums with numpy itself). Checked against ``np.sum`` by the tests."""
-    return 0.0 + _block_sum(a, lo, n) if n <= 128 else np.nan
-
-
-@numba.njit(cache=True)
-def _block_sum(a: np.ndarray, lo: int, n: int) -> float:
-    """numpy's pairwise sum of at most 128 values: fewer than 8 in order; else eight interleaved
-    partial sums combined as a tree, then the rest in order."""
+    values, to the bit: the identity 0.0 plus numpy's pairwise sum (its loops_utils.h: fewer
+    than 8 values in order; else eight interleaved partial sums, combined as a tree, then the
+    rest in order). nan for more values (numpy halves those; :func:`_shape_metrics` then sums
+    with numpy itself). Checked against ``np.sum`` by the tests."""
+    if n > 128:
+        return np.nan
     if n < 8:
         res = 0.0
         for i in range(lo, lo + n):
             res += a[i]
-        return res
+        return 0.0 + res
     r0, r1, r2, r3 = a[lo], a[lo + 1], a[lo + 2], a[lo + 3]
     r4, r5, r6, r7 = a[lo + 4], a[lo + 5], a[lo + 6], a[lo + 7]
     i = 8
@@ -230,7 +226,7 @@ def _block_sum(a: np.ndarray, lo: int, n: int) -> float:
     while i < n:
         res += a[lo + i]
         i += 1
-    return res
+    return 0.0 + res
 
 
 @numba.njit(cache=True)
