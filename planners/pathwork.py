@@ -66,9 +66,9 @@ class PathWork:
         pl = self.path.tolist()  # a few dozen waypoints: lists beat numpy's per-call cost
         keep = [i for i in range(1, len(pl)) if pl[i] != pl[i - 1]]  # waypoints that repeat no other
         #: Indices of the path's non-zero-length segments.
-        self.segments = np.array([i - 1 for i in keep], dtype=np.int64)
+        self.segments = readonly(np.array([i - 1 for i in keep], dtype=np.int64))
         #: Indices into ``path`` of the interior waypoints of its repeat-free version (the corners).
-        self.corners = np.array(keep[:-1], dtype=np.int64)
+        self.corners = readonly(np.array(keep[:-1], dtype=np.int64))
 
     @property
     def exact(self) -> ExactValidator:
@@ -136,6 +136,15 @@ class PathWork:
         if curve is None:
             return self.exact.verdicts(traj)
         return self._judged(curve, traj).exact  # type: ignore[return-value]
+
+    def verdict_of(self, built: _Built, validator: str, safety: bool) -> Verdict:
+        """The ``(validator, safety)`` verdict of the curve ``built`` (from :meth:`build`), without a
+        trajectory to ask with once the curve is judged."""
+        curve = self._of_pieces[id(built.pieces)]
+        if curve.rounding is None:
+            self._judged(curve, self.trajectory("bezier4", built))  # any approach: judging reads the pieces
+        pair = curve.rounding if validator == "rounding" else curve.exact
+        return pair[0 if safety else 1]  # type: ignore[index]
 
     def verdict(self, traj: Trajectory, validator: str, safety: bool) -> Verdict:
         """The ``(validator, safety)`` verdict of ``traj``."""

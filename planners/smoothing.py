@@ -150,13 +150,13 @@ def _plain(work: PathWork, approach: str):
 
 
 def _adaptive(work: PathWork, driver: str, safety: bool, max_iterations: int) -> Trajectory:
-    corners = readonly(work.corners)
+    corners = work.corners
     history: list[AdaptiveStep] = []
     it = 0
     while True:
         # iteration 0 is bezier4 (2 equal points, 0.25 and 0.75, on every segment): its very pieces
         built = _plain(work, "bezier4") if it == 0 else work.named(("equal", 2 + it), lambda: _equal_fractions(work, 2 + it))
-        ok = work.verdict(work.trajectory("adaptive", built, driver=driver), driver, safety).ok
+        ok = work.verdict_of(built, driver, safety).ok
         history.append(AdaptiveStep._of(it, built.pieces, built.fractions, corners if it else _NONE, ok))
         if ok or it >= max_iterations or len(corners) == 0:
             break
@@ -208,11 +208,11 @@ def _adaptive_corner(work: PathWork, driver: str, safety: bool, max_iterations: 
             built = _plain(work, "bezier4")
         else:
             built = work.named(("corner", level.tobytes()), lambda: _corner_fractions(work, level))
-        traj = work.trajectory("adaptive_corner", built, driver=driver)
-        verdict = work.verdict(traj, driver, safety)
+        verdict = work.verdict_of(built, driver, safety)
         history.append(AdaptiveStep._of(it, built.pieces, built.fractions, tightened, verdict.ok))
         if verdict.ok or it >= max_iterations:
             break
+        traj = work.trajectory("adaptive_corner", built, driver=driver)
         tightened = readonly(_failing_corners(verdict, traj, built.corners).astype(np.int64))
         if len(tightened) == 0:
             break
