@@ -633,20 +633,24 @@ def _clearance_kernel(power: np.ndarray, forb: np.ndarray) -> float:
         return 0.0
     # A first bound: the distances of the part ends (each part's start, and the last part's
     # end: the others are the next part's start, up to rounding) to the forbidden squares
-    # within one cell of them. These are values the exact search below computes too, so the
-    # minimum is the same; the bound only prunes that search.
-    for q in range(npart + 1):
-        p = int(parts[min(q, npart - 1), 0])
-        t = parts[q, 1] if q < npart else parts[npart - 1, 2]
-        x = _f(power[p, 0, 0], power[p, 1, 0], power[p, 2, 0], t)
-        y = _f(power[p, 0, 1], power[p, 1, 1], power[p, 2, 1], t)
-        c0, r0 = int(np.floor(x + 0.5)), int(np.floor(y + 0.5))
-        for row in range(max(r0 - 1, 0), min(r0 + 2, h)):
-            for col in range(max(c0 - 1, 0), min(c0 + 2, w)):
-                if forb[row, col]:
-                    d = _box_dist(x, y, col, row)
-                    if d < best:
-                        best = d
+    # within one cell of them, or two when none within one is nearer than 1 (blocked squares
+    # without the safety feature are sparse). These are values the exact search below
+    # computes too, so the minimum is the same; the bound only prunes that search.
+    for k in range(1, 3):  # within one cell; within two if that found nothing nearer than 1
+        if k == 2 and best <= 1.0:
+            break
+        for q in range(npart + 1):
+            p = int(parts[min(q, npart - 1), 0])
+            t = parts[q, 1] if q < npart else parts[npart - 1, 2]
+            x = _f(power[p, 0, 0], power[p, 1, 0], power[p, 2, 0], t)
+            y = _f(power[p, 0, 1], power[p, 1, 1], power[p, 2, 1], t)
+            c0, r0 = int(np.floor(x + 0.5)), int(np.floor(y + 0.5))
+            for row in range(max(r0 - k, 0), min(r0 + k + 1, h)):
+                for col in range(max(c0 - k, 0), min(c0 + k + 1, w)):
+                    if forb[row, col]:
+                        d = _box_dist(x, y, col, row)
+                        if d < best:
+                            best = d
     if best <= 0.0:
         return 0.0
     for q in range(npart):
