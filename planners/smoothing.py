@@ -116,9 +116,7 @@ def smooth(
         elif work.env is not env:
             raise PlanningError("work: the PathWork was built for another environment")
     if approach in PLAIN_APPROACHES:
-        w = work if work is not None else PathWork(env, path)
-        built = w.named(approach, lambda: flat_plain_fractions(approach, w.segments, max(len(w.path) - 1, 0)))
-        return w.trajectory(approach, built)
+        return _smooth(work if work is not None else PathWork(env, path), approach, None)
     if env is None:
         raise PlanningError(f"env: approach {approach!r} validates as it goes and needs the environment (env=...)")
     if isinstance(max_iterations, bool) or not isinstance(max_iterations, (int, np.integer)) or max_iterations < 0:
@@ -129,21 +127,36 @@ def smooth(
         work = PathWork(env, path, exact)
     elif exact is not None and work.exact is not exact:
         raise PlanningError("exact: the PathWork holds another ExactValidator")
+    return _smooth(work, approach, driver, bool(safety), int(max_iterations))
+
+
+def _smooth(work: PathWork, approach: str, driver: str | None, safety: bool = True,
+            max_iterations: int = DEFAULT_MAX_ITERATIONS) -> Trajectory:
+    """:func:`smooth` of ``work``'s path, unchecked: a canonical ``(approach, driver)`` pair
+    (:func:`planners.bezier.check_smoothing`), and ``work`` with an environment for an adaptive one."""
+    if approach in PLAIN_APPROACHES:
+        return work.trajectory(approach, _plain(work, approach))
     if approach == "adaptive":
-        return _adaptive(work, driver, bool(safety), int(max_iterations))
-    return _adaptive_corner(work, driver, bool(safety), int(max_iterations))
+        return _adaptive(work, driver, safety, max_iterations)  # type: ignore[arg-type]
+    return _adaptive_corner(work, driver, safety, max_iterations)  # type: ignore[arg-type]
 
 
 _NONE = readonly(np.zeros(0, dtype=np.int64))
 
 
+def _plain(work: PathWork, approach: str):
+    """The pieces of a fixed approach on ``work``'s path, constructed once."""
+    return work.named(approach, lambda: flat_plain_fractions(approach, work.segments, max(len(work.path) - 1, 0)))
+
+
 def _adaptive(work: PathWork, driver: str, safety: bool, max_iterations: int) -> Trajectory:
-    corners = readonly(work.corners)
+    corners = work.corners
     history: list[AdaptiveStep] = []
     it = 0
     while True:
-        built = work.named(("equal", 2 + it), lambda: _equal_fractions(work, 2 + it))
-        ok = work.verdict(work.trajectory("adaptive", built, driver=driver), driver, safety).ok
+        # iteration 0 is bezier4 (2 equal points, 0.25 and 0.75, on every segment): its very pieces
+        built = _plain(work, "bezier4") if it == 0 else work.named(("equal", 2 + it), lambda: _equal_fractions(work, 2 + it))
+        ok = work.verdict_of(built, driver, safety).ok
         history.append(AdaptiveStep._of(it, built.pieces, built.fractions, corners if it else _NONE, ok))
         if ok or it >= max_iterations or len(corners) == 0:
             break
@@ -190,12 +203,16 @@ def _adaptive_corner(work: PathWork, driver: str, safety: bool, max_iterations: 
     tightened = _NONE
     it = 0
     while True:
-        built = work.named(("corner", level.tobytes()), lambda: _corner_fractions(work, level))
-        traj = work.trajectory("adaptive_corner", built, driver=driver)
-        verdict = work.verdict(traj, driver, safety)
+        # level 0 everywhere is bezier4 (g(0) = 0.25, 1 - g(0) = 0.75 on every segment) when there are corners
+        if it == 0 and len(corners):
+            built = _plain(work, "bezier4")
+        else:
+            built = work.named(("corner", level.tobytes()), lambda: _corner_fractions(work, level))
+        verdict = work.verdict_of(built, driver, safety)
         history.append(AdaptiveStep._of(it, built.pieces, built.fractions, tightened, verdict.ok))
         if verdict.ok or it >= max_iterations:
             break
+        traj = work.trajectory("adaptive_corner", built, driver=driver)
         tightened = readonly(_failing_corners(verdict, traj, built.corners).astype(np.int64))
         if len(tightened) == 0:
             break
