@@ -333,7 +333,7 @@ def stored_bounds(s, parent, bnd, wnd, w):
 
 # ---------------------------------------------------------------------------- Phi*
 @njit(cache=True, nogil=True, error_model="numpy")
-def _update_bounds(s, start, parent, closed, bnd, wnd, passable, w, h, ang):
+def _update_bounds(s, start, parent, closed, bnd, wnd, flat, w, h, ang):
     """Phi*'s UpdateBounds(s), with forbidden squares adjacent to the centre ``s``.
 
     Angles are measured at p = parent(s) from the ray p→s. The published bounds are
@@ -366,67 +366,85 @@ def _update_bounds(s, start, parent, closed, bnd, wnd, passable, w, h, ang):
     rx = 2 * sx - px2
     ry = 2 * sy - py2
     dps = (sx - ppx) ** 2 + (sy - ppy) ** 2
+    reach = abs(rx) + abs(ry)
+    interior = 0 < sx < w - 1 and 0 < sy < h - 1  # all eight neighbours inside the map
     for k in range(8):
         bx = sx + _DX[k]
         by = sy + _DY[k]
-        if 0 <= bx < w and 0 <= by < h and passable[by, bx] != 0:
-            continue
+        if interior or (0 <= bx < w and 0 <= by < h):
+            if flat[s + _DX[k] + _DY[k] * w] != 0:
+                continue
         # a forbidden (or outside) square: which side of the ray p→s is it on?
         # Seen from p, a convex square spans the angles of its corners. One that lies
         # wholly on one side of the ray p→s bounds how far the ray may turn that way:
         # to its nearest corner. (The original's bound 0 is the case of a square
         # touching the vertex s; our nodes are centres, 0.5 away from any neighbour.)
-        # The corners' cross products with the ray are the centre's ± |rx| ± |ry|: a
-        # square within that of the ray has corners on both sides (or on it), no bound.
-        base = rx * (2 * by - py2) - ry * (2 * bx - px2)
-        reach = abs(rx) + abs(ry)
+        # In doubled coordinates from p the square's centre is (cx, cy), its corners
+        # (cx ± 1, cy ± 1), and their cross products with the ray are the centre's
+        # ± |rx| ± |ry|: a square within that of the ray has corners on both sides (or
+        # on it), no bound; any other has all four strictly on one side.
+        cx = 2 * bx - px2
+        cy = 2 * by - py2
+        base = rx * cy - ry * cx
         if -reach <= base <= reach:
             continue
-        n_neg = 0
-        n_pos = 0
-        # extreme corners on each side, chosen by exact cross products
-        bnx = 0
-        bny = 0
-        bpx = 0
-        bpy = 0
-        for cx in (2 * bx - 1, 2 * bx + 1):
-            for cy in (2 * by - 1, 2 * by + 1):
-                vx = cx - px2
-                vy = cy - py2
-                cr = rx * vy - ry * vx  # exact side test in doubled coordinates
-                if cr < 0:
-                    # the negative-side corner nearest the ray has the largest angle
-                    if n_neg == 0 or bnx * vy - bny * vx > 0:
-                        bnx = vx
-                        bny = vy
-                    n_neg += 1
-                elif cr > 0:
-                    if n_pos == 0 or bpx * vy - bpy * vx < 0:
-                        bpx = vx
-                        bpy = vy
-                    n_pos += 1
-        # A corner at a smaller angle than the bound found so far cannot raise it (the
-        # keys are monotone in the angle): only the others need their key.
-        if n_neg == 4 and (lbk == -math.inf or bnd[s, 0] * bny - bnd[s, 1] * bnx >= 0):
-            key = _bound_key(bnx, bny, 0, rx, ry)
-            if key > lbk:
-                lbk = key
-                bnd[s, 0] = bnx
-                bnd[s, 1] = bny
-                wnd[s, 0] = 0
-        if n_pos == 4 and (ubk == math.inf or bnd[s, 2] * bpy - bnd[s, 3] * bpx <= 0):
-            key = _bound_key(bpx, bpy, 0, rx, ry)
-            if key < ubk:
-                ubk = key
-                bnd[s, 2] = bpx
-                bnd[s, 3] = bpy
-                wnd[s, 1] = 0
+        # The corner nearest the ray is the square's angular extreme on the ray's side:
+        # on the negative side the most counter-clockwise corner, on the positive side
+        # the most clockwise one. p is outside the square and on none of its edges'
+        # lines (corners are odd, p's offsets even), so the square spans less than a
+        # half turn and its extreme is one corner, picked by the signs alone: along an
+        # edge of the square the angle grows with y where x > 0 and falls with x where
+        # y > 0 (d atan2(y, x) = (x dy - y dx) / r²).
+        if base < 0:
+            # A corner at a smaller angle than the bound found so far cannot raise it
+            # (the keys are monotone in the angle): only the others need their key.
+            if cx > 0:  # the most counter-clockwise corner: right of p, the top edge
+                vy = cy + 1
+                vx = cx - 1 if vy > 0 else cx + 1
+            elif cx < 0:  # left of p: the bottom edge
+                vy = cy - 1
+                vx = cx - 1 if vy > 0 else cx + 1
+            elif cy > 0:  # straddling p's column, above it: the near edge's left end
+                vx = -1
+                vy = cy - 1
+            else:  # below it: the near edge's right end
+                vx = 1
+                vy = cy + 1
+            if lbk == -math.inf or bnd[s, 0] * vy - bnd[s, 1] * vx >= 0:
+                key = _bound_key(vx, vy, 0, rx, ry)
+                if key > lbk:
+                    lbk = key
+                    bnd[s, 0] = vx
+                    bnd[s, 1] = vy
+                    wnd[s, 0] = 0
+        else:
+            if cx > 0:  # the most clockwise corner: right of p, the bottom edge
+                vy = cy - 1
+                vx = cx + 1 if vy > 0 else cx - 1
+            elif cx < 0:  # left of p: the top edge
+                vy = cy + 1
+                vx = cx + 1 if vy > 0 else cx - 1
+            elif cy > 0:  # straddling p's column, above it: the near edge's right end
+                vx = 1
+                vy = cy - 1
+            else:  # below it: the near edge's left end
+                vx = -1
+                vy = cy + 1
+            if ubk == math.inf or bnd[s, 2] * vy - bnd[s, 3] * vx <= 0:
+                key = _bound_key(vx, vy, 0, rx, ry)
+                if key < ubk:
+                    ubk = key
+                    bnd[s, 2] = vx
+                    bnd[s, 3] = vy
+                    wnd[s, 1] = 0
     for k in range(8):
         nx = sx + _DX[k]
         ny = sy + _DY[k]
-        if nx < 0 or ny < 0 or nx >= w or ny >= h or passable[ny, nx] == 0:
+        if not interior and (nx < 0 or ny < 0 or nx >= w or ny >= h):
             continue
-        t = ny * w + nx
+        t = s + _DX[k] + _DY[k] * w
+        if flat[t] == 0:
+            continue
         same = closed[t] and parent[t] == p and t != start
         dpt = (nx - ppx) ** 2 + (ny - ppy) ** 2
         nearer = dpt < dps and p != t and not same
@@ -708,7 +726,7 @@ def search(passable, risk, sx, sy, gx, gy, kg, kh, ke, risk_mode, algo, trace,
                 found = True
                 break
             if algo == PHI_STAR:
-                lbk, ubk = _update_bounds(s, start, parent, closed, bnd, wnd, passable, w, h, ang)
+                lbk, ubk = _update_bounds(s, start, parent, closed, bnd, wnd, flat, w, h, ang)
 
             sxx = s % w
             syy = s // w
