@@ -321,7 +321,7 @@ def replan(passable, risk, rx, ry, tx, ty, kg, kh, ke, fresh, changed, trace,
                                          fkey[s] - km, w)
             if s == target:
                 break
-            lbk, ubk = _update_bounds(s, root, parent, closed, bnd, wnd, flat, w, h, ang)
+            lbk, ubk, _ = _update_bounds(s, root, parent, closed, bnd, wnd, flat, w, h, ang)
             for k in range(8):
                 if not _step_ok(flat, s, k, w, h):
                     continue

@@ -42,6 +42,8 @@ NODE_RISK, SEGMENT_RISK = 0, 1
 
 _DX = np.array([1, 0, -1, 0, 1, -1, -1, 1], dtype=np.int64)
 _DY = np.array([0, 1, 0, -1, 1, 1, -1, -1], dtype=np.int64)
+#: The index of the lowest set bit of a byte (8 for none): walks a neighbour bitmask in k order.
+_LOW_BIT = np.array([8] + [(m & -m).bit_length() - 1 for m in range(1, 256)], dtype=np.int64)
 
 
 # ----------------------------------------------------------------------------- heap
@@ -354,11 +356,30 @@ def _update_bounds(s, start, parent, closed, bnd, wnd, flat, w, h, ang):
     ubk = math.inf
     for k in range(8):
         ang[k] = np.nan
-    if s == start:
-        return lbk, ubk
-    p = parent[s]
     sx = s % w
     sy = s // w
+    interior = 0 < sx < w - 1 and 0 < sy < h - 1  # all eight neighbours inside the map
+    # blocked: bit k set where neighbour k is forbidden or outside the map
+    blocked = 0
+    if interior:
+        for k in range(8):
+            blocked |= (flat[s + _DX[k] + _DY[k] * w] == 0) << k
+    else:
+        for k in range(8):
+            bx = sx + _DX[k]
+            by = sy + _DY[k]
+            if not (0 <= bx < w and 0 <= by < h) or flat[s + _DX[k] + _DY[k] * w] == 0:
+                blocked |= 1 << k
+    # the diagonal steps that would cut a blocked side square's corner (bits 4..7)
+    cut = ((((blocked | (blocked >> 1)) & 1) << 4) | ((((blocked >> 1) | (blocked >> 2)) & 1) << 5)
+           | ((((blocked >> 2) | (blocked >> 3)) & 1) << 6) | (((blocked | (blocked >> 3)) & 1) << 7))
+    if s == start:
+        opened = 0
+        for k in range(8):
+            if (blocked >> k) & 1 == 0 and not closed[s + _DX[k] + _DY[k] * w]:
+                opened |= 1 << k
+        return lbk, ubk, opened & ~cut
+    p = parent[s]
     ppx = p % w
     ppy = p // w
     px2 = 2 * ppx
@@ -367,85 +388,55 @@ def _update_bounds(s, start, parent, closed, bnd, wnd, flat, w, h, ang):
     ry = 2 * sy - py2
     dps = (sx - ppx) ** 2 + (sy - ppy) ** 2
     reach = abs(rx) + abs(ry)
-    interior = 0 < sx < w - 1 and 0 < sy < h - 1  # all eight neighbours inside the map
-    for k in range(8):
-        bx = sx + _DX[k]
-        by = sy + _DY[k]
-        if interior or (0 <= bx < w and 0 <= by < h):
-            if flat[s + _DX[k] + _DY[k] * w] != 0:
-                continue
-        # a forbidden (or outside) square: which side of the ray p→s is it on?
-        # Seen from p, a convex square spans the angles of its corners. One that lies
-        # wholly on one side of the ray p→s bounds how far the ray may turn that way:
-        # to its nearest corner. (The original's bound 0 is the case of a square
-        # touching the vertex s; our nodes are centres, 0.5 away from any neighbour.)
-        # In doubled coordinates from p the square's centre is (cx, cy), its corners
-        # (cx ± 1, cy ± 1), and their cross products with the ray are the centre's
-        # ± |rx| ± |ry|: a square within that of the ray has corners on both sides (or
-        # on it), no bound; any other has all four strictly on one side.
-        cx = 2 * bx - px2
-        cy = 2 * by - py2
+    us = np.uint64(s)
+    opened = 0  # bit k: neighbour k is passable and not closed (filled below)
+    free = ~blocked & 255
+    has_n = False
+    has_p = False
+    bnx = np.int64(0)
+    bny = np.int64(0)
+    bpx = np.int64(0)
+    bpy = np.int64(0)
+    while blocked != 0:
+        k = _LOW_BIT[blocked]
+        blocked &= blocked - 1
+        cx = 2 * (sx + _DX[k]) - px2
+        cy = 2 * (sy + _DY[k]) - py2
         base = rx * cy - ry * cx
-        if -reach <= base <= reach:
-            continue
-        # The corner nearest the ray is the square's angular extreme on the ray's side:
-        # on the negative side the most counter-clockwise corner, on the positive side
-        # the most clockwise one. p is outside the square and on none of its edges'
-        # lines (corners are odd, p's offsets even), so the square spans less than a
-        # half turn and its extreme is one corner, picked by the signs alone: along an
-        # edge of the square the angle grows with y where x > 0 and falls with x where
-        # y > 0 (d atan2(y, x) = (x dy - y dx) / r²).
-        if base < 0:
-            # A corner at a smaller angle than the bound found so far cannot raise it
-            # (the keys are monotone in the angle): only the others need their key.
-            if cx > 0:  # the most counter-clockwise corner: right of p, the top edge
-                vy = cy + 1
-                vx = cx - 1 if vy > 0 else cx + 1
-            elif cx < 0:  # left of p: the bottom edge
-                vy = cy - 1
-                vx = cx - 1 if vy > 0 else cx + 1
-            elif cy > 0:  # straddling p's column, above it: the near edge's left end
-                vx = -1
-                vy = cy - 1
-            else:  # below it: the near edge's right end
-                vx = 1
-                vy = cy + 1
-            if lbk == -math.inf or bnd[s, 0] * vy - bnd[s, 1] * vx >= 0:
-                key = _bound_key(vx, vy, 0, rx, ry)
-                if key > lbk:
-                    lbk = key
-                    bnd[s, 0] = vx
-                    bnd[s, 1] = vy
-                    wnd[s, 0] = 0
-        else:
-            if cx > 0:  # the most clockwise corner: right of p, the bottom edge
-                vy = cy - 1
-                vx = cx + 1 if vy > 0 else cx - 1
-            elif cx < 0:  # left of p: the top edge
-                vy = cy + 1
-                vx = cx + 1 if vy > 0 else cx - 1
-            elif cy > 0:  # straddling p's column, above it: the near edge's right end
-                vx = 1
-                vy = cy - 1
-            else:  # below it: the near edge's left end
-                vx = -1
-                vy = cy + 1
-            if ubk == math.inf or bnd[s, 2] * vy - bnd[s, 3] * vx <= 0:
-                key = _bound_key(vx, vy, 0, rx, ry)
-                if key < ubk:
-                    ubk = key
-                    bnd[s, 2] = vx
-                    bnd[s, 3] = vy
-                    wnd[s, 1] = 0
+        vy_n = cy + 1 if cx > 0 else (cy - 1 if cx < 0 or cy > 0 else cy + 1)
+        vx_n = cx - 1 if vy_n > 0 else cx + 1
+        vy_p = cy - 1 if cx > 0 else (cy + 1 if cx < 0 or cy < 0 else cy - 1)
+        vx_p = cx + 1 if vy_p > 0 else cx - 1
+        take_n = (base < -reach) & ((not has_n) | (bnx * vy_n - bny * vx_n > 0))
+        take_p = (base > reach) & ((not has_p) | (bpx * vy_p - bpy * vx_p < 0))
+        bnx = vx_n if take_n else bnx
+        bny = vy_n if take_n else bny
+        bpx = vx_p if take_p else bpx
+        bpy = vy_p if take_p else bpy
+        has_n = has_n | take_n
+        has_p = has_p | take_p
+    if has_n:
+        lbk = _bound_key(bnx, bny, 0, rx, ry)
+        bnd[s, 0] = bnx
+        bnd[s, 1] = bny
+        wnd[s, 0] = 0
+    if has_p:
+        ubk = _bound_key(bpx, bpy, 0, rx, ry)
+        bnd[s, 2] = bpx
+        bnd[s, 3] = bpy
+        wnd[s, 1] = 0
     for k in range(8):
         nx = sx + _DX[k]
         ny = sy + _DY[k]
-        if not interior and (nx < 0 or ny < 0 or nx >= w or ny >= h):
-            continue
         t = s + _DX[k] + _DY[k] * w
-        if flat[t] == 0:
+        ut = np.uint64(t)  # an unsigned index: no wraparound arithmetic
+        if (free >> k) & 1 == 0:
             continue
-        same = closed[t] and parent[t] == p and t != start
+        if not closed[ut]:
+            opened |= 1 << k
+            same = False
+        else:
+            same = parent[ut] == p and t != start
         dpt = (nx - ppx) ** 2 + (ny - ppy) ** 2
         nearer = dpt < dps and p != t and not same
         if not (same or nearer):
@@ -454,19 +445,25 @@ def _update_bounds(s, start, parent, closed, bnd, wnd, flat, w, h, ang):
         ty = 2 * ny - py2
         th_c = rx * ty - ry * tx
         th_d = rx * tx + ry * ty
-        th = _pseudo_angle(th_c, th_d)
-        ang[k] = th
+        # Keys (a division each) are computed only for candidates that can move a bound.
+        # A lower bound lies in (-π, 0] from the ray and an upper one in [0, π]; within a
+        # side, the cross product with the bound so far orders winding-0 directions as
+        # their keys do (the keys of distinct grid directions never round together), so
+        # a candidate that is not strictly beyond it is skipped: its key could not pass
+        # the strict comparison below. (An upper bound at the half turn is opposite a
+        # candidate on the ray: cross 0, dot < 0; that pair is keyed.)
         if same:
             # t's bounds, measured from p→t, seen from p→s: the published lb(t) + θ. The
             # ray p→t is within a quarter turn of p→s, so the sum wraps past ±π exactly
-            # when the bound changes side the "wrong" way round.
+            # when the bound changes side the "wrong" way round. (t is closed: no path-2
+            # test of this expansion asks for its own angle.)
             th_side = _side(th_c, th_d)
             for j in range(2):
-                wt = wnd[t, j]
+                wt = wnd[ut, j]
                 if wt == _NO_BOUND:
                     continue
-                bx = bnd[t, 2 * j]
-                by = bnd[t, 2 * j + 1]
+                bx = bnd[ut, 2 * j]
+                by = bnd[ut, 2 * j + 1]
                 side_t = _side(tx * by - ty * bx, tx * bx + ty * by)
                 c = rx * by - ry * bx
                 d = rx * bx + ry * by
@@ -475,29 +472,56 @@ def _update_bounds(s, start, parent, closed, bnd, wnd, flat, w, h, ang):
                     wt += 1
                 elif th_side < 0 and side_t < 0 and side_s > 0:
                     wt -= 1
-                v = 4.0 * wt + _pseudo_angle(c, d)
-                if j == 0 and v <= 0.0 and v > lbk:
-                    lbk = v
-                    bnd[s, 0] = bx
-                    bnd[s, 1] = by
-                    wnd[s, 0] = wt
-                elif j == 1 and v >= 0.0 and v < ubk:
-                    ubk = v
-                    bnd[s, 2] = bx
-                    bnd[s, 3] = by
-                    wnd[s, 1] = wt
-        if nearer:
-            if th < 0.0 and th > lbk:
-                lbk = th
-                bnd[s, 0] = tx
-                bnd[s, 1] = ty
-                wnd[s, 0] = 0
-            if th > 0.0 and th < ubk:
-                ubk = th
-                bnd[s, 2] = tx
-                bnd[s, 3] = ty
-                wnd[s, 1] = 0
-    return lbk, ubk
+                # v = 4 wt + (a key in (-2, 2]): its sign and its order against a bound
+                # of another winding follow from wt alone
+                if j == 0:
+                    if wt > 0 or (wt == 0 and side_s > 0) or (wt < 0 and lbk > -2.0):
+                        continue  # v > 0, or v <= -2 < lbk
+                    if wt == 0 and lbk != -math.inf and wnd[us, 0] == 0 and bnd[us, 0] * by - bnd[us, 1] * bx <= 0:
+                        continue
+                    v = 4.0 * wt + _pseudo_angle(c, d)
+                    if v <= 0.0 and v > lbk:
+                        lbk = v
+                        bnd[us, 0] = bx
+                        bnd[us, 1] = by
+                        wnd[us, 0] = wt
+                else:
+                    if wt < 0 or (wt == 0 and c < 0) or (wt > 0 and ubk < 2.0):
+                        continue  # v < 0, or v >= 2 > ubk
+                    if wt == 0 and ubk != math.inf and wnd[us, 1] == 0:
+                        cr = bnd[us, 2] * by - bnd[us, 3] * bx
+                        if cr > 0 or (cr == 0 and bnd[us, 2] * bx + bnd[us, 3] * by > 0):
+                            continue
+                    v = 4.0 * wt + _pseudo_angle(c, d)
+                    if v >= 0.0 and v < ubk:
+                        ubk = v
+                        bnd[us, 2] = bx
+                        bnd[us, 3] = by
+                        wnd[us, 1] = wt
+        else:  # nearer: a neighbour nearer p bounds the ray at its own direction
+            if th_c < 0:
+                if lbk != -math.inf and wnd[us, 0] == 0 and bnd[us, 0] * ty - bnd[us, 1] * tx <= 0:
+                    continue
+                th = _pseudo_angle(th_c, th_d)
+                ang[k] = th
+                if th > lbk:
+                    lbk = th
+                    bnd[us, 0] = tx
+                    bnd[us, 1] = ty
+                    wnd[us, 0] = 0
+            elif th_c > 0:
+                if ubk != math.inf and wnd[us, 1] == 0:
+                    cr = bnd[us, 2] * ty - bnd[us, 3] * tx
+                    if cr > 0 or (cr == 0 and bnd[us, 2] * tx + bnd[us, 3] * ty > 0):
+                        continue
+                th = _pseudo_angle(th_c, th_d)
+                ang[k] = th
+                if th < ubk:
+                    ubk = th
+                    bnd[us, 2] = tx
+                    bnd[us, 3] = ty
+                    wnd[us, 1] = 0
+    return lbk, ubk, opened & ~cut
 
 
 # ----------------------------------------------------------------------- the search
@@ -646,7 +670,8 @@ def search(passable, risk, sx, sy, gx, gy, kg, kh, ke, risk_mode, algo, trace,
     fbuf = np.empty((cap, 2), dtype=np.float64)
     n_ev = np.int64(0)
     n_heap = 0
-    lbk = -math.inf  # Phi*'s bounds of the node being expanded
+    lbk = -math.inf  # Phi*'s bounds of the node being expanded, and its open neighbours (bit k)
+    opened = 0
     ubk = math.inf
     expanded = 0
     los_checks = 0
@@ -726,7 +751,7 @@ def search(passable, risk, sx, sy, gx, gy, kg, kh, ke, risk_mode, algo, trace,
                 found = True
                 break
             if algo == PHI_STAR:
-                lbk, ubk = _update_bounds(s, start, parent, closed, bnd, wnd, flat, w, h, ang)
+                lbk, ubk, opened = _update_bounds(s, start, parent, closed, bnd, wnd, flat, w, h, ang)
 
             sxx = s % w
             syy = s // w
@@ -741,13 +766,17 @@ def search(passable, risk, sx, sy, gx, gy, kg, kh, ke, risk_mode, algo, trace,
                 ny = syy + _DY[k]
                 # _can_step, not closed, not _cuts_corner, written out: numba's IR-level inlining
                 # of the helper costs this loop 20-25 % (measured), so the hot loop keeps it inline
-                if not interior and (nx < 0 or ny < 0 or nx >= w or ny >= h):
-                    continue
                 t = s + _DX[k] + _DY[k] * w
-                if flat[t] == 0 or closed[t]:
-                    continue
-                if k >= 4 and (flat[s + _DX[k]] == 0 or flat[s + _DY[k] * w] == 0):
-                    continue
+                if algo == PHI_STAR:  # UpdateBounds has classified the neighbours
+                    if (opened >> k) & 1 == 0:
+                        continue
+                else:
+                    if not interior and (nx < 0 or ny < 0 or nx >= w or ny >= h):
+                        continue
+                    if flat[t] == 0 or closed[t]:
+                        continue
+                    if k >= 4 and (flat[s + _DX[k]] == 0 or flat[s + _DY[k] * w] == 0):
+                        continue
                 gt = g[t]
                 if gt == np.inf:
                     # first visit: remember the cell for the reset
