@@ -117,15 +117,18 @@ def _key_less(fa, ha, a, fb, hb, b):
 @njit(cache=True, nogil=True, error_model="numpy")
 def _entry_less(hcell, hf, hh, i, j):
     """Whether the heap's entry at position ``i`` comes before the one at ``j``."""
-    return _key_less(hf[i], hh[i], np.int64(hcell[i]), hf[j], hh[j], np.int64(hcell[j]))
+    ui = np.uint64(i)
+    uj = np.uint64(j)
+    return _key_less(hf[ui], hh[ui], np.int64(hcell[ui]), hf[uj], hh[uj], np.int64(hcell[uj]))
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
 def _heap_put(hcell, hf, hh, pos, i, c, f, hv):
-    hcell[i] = c
-    hf[i] = f
-    hh[i] = hv
-    pos[c] = i
+    ui = np.uint64(i)
+    hcell[ui] = c
+    hf[ui] = f
+    hh[ui] = hv
+    pos[np.uint64(c)] = i
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
@@ -133,9 +136,10 @@ def _heap_up(hcell, hf, hh, pos, i, c, f, hv):
     """Place cell ``c`` with key ``(f, hv)`` at position ``i`` (a hole) and move it up."""
     while i > 0:
         p = (i - 1) >> 2
-        if not _key_less(f, hv, c, hf[p], hh[p], np.int64(hcell[p])):
+        up = np.uint64(p)
+        if not _key_less(f, hv, c, hf[up], hh[up], np.int64(hcell[up])):
             break
-        _heap_put(hcell, hf, hh, pos, i, np.int64(hcell[p]), hf[p], hh[p])
+        _heap_put(hcell, hf, hh, pos, i, np.int64(hcell[up]), hf[up], hh[up])
         i = p
     _heap_put(hcell, hf, hh, pos, i, c, f, hv)
 
@@ -159,9 +163,10 @@ def _heap_down(hcell, hf, hh, pos, n):
             for j in range(b + 1, n):
                 if _entry_less(hcell, hf, hh, j, b):
                     b = j
-        if not _key_less(hf[b], hh[b], np.int64(hcell[b]), f, hv, c):
+        ub = np.uint64(b)
+        if not _key_less(hf[ub], hh[ub], np.int64(hcell[ub]), f, hv, c):
             break
-        _heap_put(hcell, hf, hh, pos, i, np.int64(hcell[b]), hf[b], hh[b])
+        _heap_put(hcell, hf, hh, pos, i, np.int64(hcell[ub]), hf[ub], hh[ub])
         i = b
     _heap_put(hcell, hf, hh, pos, i, c, f, hv)
 
@@ -767,17 +772,18 @@ def search(passable, risk, sx, sy, gx, gy, kg, kh, ke, risk_mode, algo, trace,
                 # _can_step, not closed, not _cuts_corner, written out: numba's IR-level inlining
                 # of the helper costs this loop 20-25 % (measured), so the hot loop keeps it inline
                 t = s + _DX[k] + _DY[k] * w
+                ut = np.uint64(t)
                 if algo == PHI_STAR:  # UpdateBounds has classified the neighbours
                     if (opened >> k) & 1 == 0:
                         continue
                 else:
                     if not interior and (nx < 0 or ny < 0 or nx >= w or ny >= h):
                         continue
-                    if flat[t] == 0 or closed[t]:
+                    if flat[ut] == 0 or closed[ut]:
                         continue
-                    if k >= 4 and (flat[s + _DX[k]] == 0 or flat[s + _DY[k] * w] == 0):
+                    if k >= 4 and (flat[np.uint64(s + _DX[k])] == 0 or flat[np.uint64(s + _DY[k] * w)] == 0):
                         continue
-                gt = g[t]
+                gt = g[ut]
                 if gt == np.inf:
                     # first visit: remember the cell for the reset
                     touched[n_touched] = t
@@ -830,9 +836,9 @@ def search(passable, risk, sx, sy, gx, gy, kg, kh, ke, risk_mode, algo, trace,
                     elif algo == PHI_STAR:
                         guard_rejects += 1
                 if new_g < gt:
-                    g[t] = new_g
-                    parent[t] = cand
-                    i = pos[t]
+                    g[ut] = new_g
+                    parent[ut] = cand
+                    i = pos[ut]
                     if i < 0:  # not open: first visit (an unvisited cell's g is inf), H is fixed per cell
                         ht = math.sqrt(float((gx - nx) ** 2 + (gy - ny) ** 2))
                         i = n_heap
