@@ -355,8 +355,9 @@ def _update_bounds(s, start, parent, closed, bnd, wnd, flat, w, h, ang):
     the key of the k-th neighbour that the expansion's path-2 tests reuse (NaN where
     not computed).
     """
-    wnd[s, 0] = _NO_BOUND
-    wnd[s, 1] = _NO_BOUND
+    us = np.uint64(s)  # unsigned indices (cells are never negative): no wraparound arithmetic
+    wnd[us, 0] = _NO_BOUND
+    wnd[us, 1] = _NO_BOUND
     lbk = -math.inf
     ubk = math.inf
     for k in range(8):
@@ -368,12 +369,12 @@ def _update_bounds(s, start, parent, closed, bnd, wnd, flat, w, h, ang):
     blocked = 0
     if interior:
         for k in range(8):
-            blocked |= (flat[s + _DX[k] + _DY[k] * w] == 0) << k
+            blocked |= (flat[np.uint64(s + _DX[k] + _DY[k] * w)] == 0) << k
     else:
         for k in range(8):
             bx = sx + _DX[k]
             by = sy + _DY[k]
-            if not (0 <= bx < w and 0 <= by < h) or flat[s + _DX[k] + _DY[k] * w] == 0:
+            if not (0 <= bx < w and 0 <= by < h) or flat[np.uint64(s + _DX[k] + _DY[k] * w)] == 0:
                 blocked |= 1 << k
     # the diagonal steps that would cut a blocked side square's corner (bits 4..7)
     cut = ((((blocked | (blocked >> 1)) & 1) << 4) | ((((blocked >> 1) | (blocked >> 2)) & 1) << 5)
@@ -381,10 +382,10 @@ def _update_bounds(s, start, parent, closed, bnd, wnd, flat, w, h, ang):
     if s == start:
         opened = 0
         for k in range(8):
-            if (blocked >> k) & 1 == 0 and not closed[s + _DX[k] + _DY[k] * w]:
+            if (blocked >> k) & 1 == 0 and not closed[np.uint64(s + _DX[k] + _DY[k] * w)]:
                 opened |= 1 << k
         return lbk, ubk, opened & ~cut
-    p = parent[s]
+    p = parent[us]
     ppx = p % w
     ppy = p // w
     px2 = 2 * ppx
@@ -422,14 +423,14 @@ def _update_bounds(s, start, parent, closed, bnd, wnd, flat, w, h, ang):
         has_p = has_p | take_p
     if has_n:
         lbk = _bound_key(bnx, bny, 0, rx, ry)
-        bnd[s, 0] = bnx
-        bnd[s, 1] = bny
-        wnd[s, 0] = 0
+        bnd[us, 0] = bnx
+        bnd[us, 1] = bny
+        wnd[us, 0] = 0
     if has_p:
         ubk = _bound_key(bpx, bpy, 0, rx, ry)
-        bnd[s, 2] = bpx
-        bnd[s, 3] = bpy
-        wnd[s, 1] = 0
+        bnd[us, 2] = bpx
+        bnd[us, 3] = bpy
+        wnd[us, 1] = 0
     for k in range(8):
         nx = sx + _DX[k]
         ny = sy + _DY[k]
