@@ -130,7 +130,7 @@ def _clear_subtree(v, root, w, h, g, fkey, parent, local, closed, pos, heap, bnd
 
 @njit(cache=True, nogil=True, error_model="numpy")
 def _relax(s, k, root, passable, risk, w, tx, ty, kg, kh, ke, km, g, fkey, hkey, parent, local, pos, heap, lbk, ubk, nh,
-           ang, counts, trace, ibuf, fbuf, n_ev, step):
+           counts, trace, ibuf, fbuf, n_ev, step):
     """Phi*'s UpdateVertex(s, s + direction k): path 2 inside the angle range and in sight, else path 1.
 
     ``lbk``/``ubk``: the bounds of ``s`` as keys relative to its ray parent(s)→s.
@@ -152,9 +152,7 @@ def _relax(s, k, root, passable, risk, w, tx, ty, kg, kh, ke, km, g, fkey, hkey,
         g2 = g[ps] + kg * math.sqrt(ddx * ddx + ddy * ddy)
         if g2 >= g[t] and g1 >= g[t]:
             return ibuf, fbuf, n_ev
-        th = ang[k]
-        if th != th:  # not computed by UpdateBounds
-            th = _angle_key(2 * psx, 2 * psy, 2 * (sxx - psx), 2 * (syy - psy), 2 * nx, 2 * ny)
+        th = _angle_key(2 * psx, 2 * psy, 2 * (sxx - psx), 2 * (syy - psy), 2 * nx, 2 * ny)
         if lbk <= th and th <= ubk:
             counts[0] += 1
             ok = los_kernel(passable, psx, psy, nx, ny)
@@ -223,7 +221,6 @@ def replan(passable, risk, rx, ry, tx, ty, kg, kh, ke, fresh, changed, trace,
     root = ry * w + rx
     target = ty * w + tx
     flat = passable.ravel()
-    ang = np.empty(8)
     counts = np.zeros(2, dtype=np.int64)  # los checks, guard rejects
     cap = 1024 if trace else 1
     ibuf = np.empty((cap, 6), dtype=np.int64)
@@ -286,12 +283,10 @@ def replan(passable, risk, rx, ry, tx, ty, kg, kh, ke, fresh, changed, trace,
                 u = v + _DX[k] + _DY[k] * w
                 if not closed[u]:
                     continue
-                for j in range(8):
-                    ang[j] = np.nan
                 lbk, ubk = stored_bounds(u, parent, bnd, wnd, w)
                 # k ^ 2 is the opposite direction (the step u -> v) in the _DX/_DY order
                 ibuf, fbuf, n_ev = _relax(u, k ^ 2, root, passable, risk, w, tx, ty, kg, kh, ke, km, g, fkey, hkey, parent,
-                                          local, pos, heap, lbk, ubk, nh, ang, counts, trace, ibuf, fbuf, n_ev, expanded)
+                                          local, pos, heap, lbk, ubk, nh, counts, trace, ibuf, fbuf, n_ev, expanded)
         invalidated += n_cleared
         n_cleared = np.int64(0)
 
@@ -321,7 +316,7 @@ def replan(passable, risk, rx, ry, tx, ty, kg, kh, ke, fresh, changed, trace,
                                          fkey[s] - km, w)
             if s == target:
                 break
-            lbk, ubk, _ = _update_bounds(s, root, parent, closed, bnd, wnd, flat, w, h, ang)
+            lbk, ubk, _ = _update_bounds(s, root, parent, closed, bnd, wnd, flat, w, h)
             for k in range(8):
                 if not _step_ok(flat, s, k, w, h):
                     continue
@@ -329,7 +324,7 @@ def replan(passable, risk, rx, ry, tx, ty, kg, kh, ke, fresh, changed, trace,
                 if closed[t]:
                     continue
                 ibuf, fbuf, n_ev = _relax(np.int64(s), k, root, passable, risk, w, tx, ty, kg, kh, ke, km, g, fkey, hkey, parent,
-                                          local, pos, heap, lbk, ubk, nh, ang, counts, trace, ibuf, fbuf, n_ev, expanded)
+                                          local, pos, heap, lbk, ubk, nh, counts, trace, ibuf, fbuf, n_ev, expanded)
         if not closed[target]:
             break
         # 4. the exact guard: every segment of the path, on this map

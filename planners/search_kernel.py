@@ -340,7 +340,7 @@ def stored_bounds(s, parent, bnd, wnd, w):
 
 # ---------------------------------------------------------------------------- Phi*
 @njit(cache=True, nogil=True, error_model="numpy")
-def _update_bounds(s, start, parent, closed, bnd, wnd, flat, w, h, ang):
+def _update_bounds(s, start, parent, closed, bnd, wnd, flat, w, h):
     """Phi*'s UpdateBounds(s), with forbidden squares adjacent to the centre ``s``.
 
     Angles are measured at p = parent(s) from the ray p→s. The published bounds are
@@ -351,17 +351,15 @@ def _update_bounds(s, start, parent, closed, bnd, wnd, flat, w, h, ang):
     so that a bound swept past ±π behaves as the real-valued sum does). Compared
     through :func:`_pseudo_angle`: cross and dot products, no atan2.
 
-    Returns ``(lb, ub)`` as keys relative to p→s (±inf: no bound) and fills ``ang[k]``,
-    the key of the k-th neighbour that the expansion's path-2 tests reuse (NaN where
-    not computed).
+    Returns ``(lb, ub, opened)``: the bounds as keys relative to p→s (±inf: no bound),
+    and a bitmask of the neighbours the expansion may update (bit k: neighbour k is
+    inside the map, passable, not closed, and no diagonal past a blocked side square).
     """
     us = np.uint64(s)  # unsigned indices (cells are never negative): no wraparound arithmetic
     wnd[us, 0] = _NO_BOUND
     wnd[us, 1] = _NO_BOUND
     lbk = -math.inf
     ubk = math.inf
-    for k in range(8):
-        ang[k] = np.nan
     sx = s % w
     sy = s // w
     interior = 0 < sx < w - 1 and 0 < sy < h - 1  # all eight neighbours inside the map
@@ -465,19 +463,23 @@ def _update_bounds(s, start, parent, closed, bnd, wnd, flat, w, h, ang):
             # test of this expansion asks for its own angle.)
             th_side = _side(th_c, th_d)
             for j in range(2):
-                wt = wnd[ut, j]
+                uj = np.uint64(j)
+                wt = wnd[ut, uj]
                 if wt == _NO_BOUND:
                     continue
-                bx = bnd[ut, 2 * j]
-                by = bnd[ut, 2 * j + 1]
-                side_t = _side(tx * by - ty * bx, tx * bx + ty * by)
+                bx = bnd[ut, 2 * uj]
+                by = bnd[ut, 2 * uj + 1]
                 c = rx * by - ry * bx
                 d = rx * bx + ry * by
                 side_s = _side(c, d)
-                if th_side > 0 and side_t > 0 and side_s < 0:
-                    wt += 1
-                elif th_side < 0 and side_t < 0 and side_s > 0:
-                    wt -= 1
+                # the wrap: t on one side of p→s, the bound on the other side of p→s but on
+                # t's side of p→t (the side of the bound from p→t is needed only then)
+                if th_side > 0 and side_s < 0:
+                    if _side(tx * by - ty * bx, tx * bx + ty * by) > 0:
+                        wt += 1
+                elif th_side < 0 and side_s > 0:
+                    if _side(tx * by - ty * bx, tx * bx + ty * by) < 0:
+                        wt -= 1
                 # v = 4 wt + (a key in (-2, 2]): its sign and its order against a bound
                 # of another winding follow from wt alone
                 if j == 0:
@@ -509,7 +511,6 @@ def _update_bounds(s, start, parent, closed, bnd, wnd, flat, w, h, ang):
                 if lbk != -math.inf and wnd[us, 0] == 0 and bnd[us, 0] * ty - bnd[us, 1] * tx <= 0:
                     continue
                 th = _pseudo_angle(th_c, th_d)
-                ang[k] = th
                 if th > lbk:
                     lbk = th
                     bnd[us, 0] = tx
@@ -521,7 +522,6 @@ def _update_bounds(s, start, parent, closed, bnd, wnd, flat, w, h, ang):
                     if cr > 0 or (cr == 0 and bnd[us, 2] * tx + bnd[us, 3] * ty > 0):
                         continue
                 th = _pseudo_angle(th_c, th_d)
-                ang[k] = th
                 if th < ubk:
                     ubk = th
                     bnd[us, 2] = tx
@@ -663,7 +663,6 @@ def search(passable, risk, sx, sy, gx, gy, kg, kh, ke, risk_mode, algo, trace,
     h, w = passable.shape
     start = sy * w + sx
     goal = gy * w + gx
-    ang = np.empty(8)
     nbrs = np.empty(8, dtype=np.int64)
     flat = passable.ravel()
     n_touched = 0
@@ -676,9 +675,9 @@ def search(passable, risk, sx, sy, gx, gy, kg, kh, ke, risk_mode, algo, trace,
     fbuf = np.empty((cap, 2), dtype=np.float64)
     n_ev = np.int64(0)
     n_heap = 0
-    lbk = -math.inf  # Phi*'s bounds of the node being expanded, and its open neighbours (bit k)
-    opened = 0
-    ubk = math.inf
+    opened = 0  # Phi*: the open neighbours of the node being expanded (bit k)
+    lw = uw = np.int16(_NO_BOUND)  # and its bounds: windings and vectors
+    lx = ly = ux = uy = rx2 = ry2 = np.int64(0)
     expanded = 0
     los_checks = 0
     guard_rejects = 0
@@ -756,14 +755,24 @@ def search(passable, risk, sx, sy, gx, gy, kg, kh, ke, risk_mode, algo, trace,
             if s == goal:
                 found = True
                 break
-            if algo == PHI_STAR:
-                lbk, ubk, opened = _update_bounds(s, start, parent, closed, bnd, wnd, flat, w, h, ang)
-
             sxx = s % w
             syy = s // w
             ps = parent[s]
             psx = ps % w
             psy = ps // w
+            if algo == PHI_STAR:
+                lbk, ubk, opened = _update_bounds(s, start, parent, closed, bnd, wnd, flat, w, h)
+                # The path-2 tests below compare directions with the bounds as vectors (doubled
+                # coordinates from the parent) and windings, not keys: see the path-2 test.
+                us = np.uint64(s)
+                lw = wnd[us, 0]
+                uw = wnd[us, 1]
+                lx = np.int64(bnd[us, 0])
+                ly = np.int64(bnd[us, 1])
+                ux = np.int64(bnd[us, 2])
+                uy = np.int64(bnd[us, 3])
+                rx2 = 2 * (sxx - psx)  # the ray parent(s)→s
+                ry2 = 2 * (syy - psy)
             gs = g[s]  # neither s nor its parent (both closed) is updated below
             gps = g[ps]
             interior = 0 < sxx < w - 1 and 0 < syy < h - 1  # all eight neighbours inside the map
@@ -811,6 +820,34 @@ def search(passable, risk, sx, sy, gx, gy, kg, kh, ke, risk_mode, algo, trace,
                     cand = s
                     new_g = g1
                     try_path2 = (algo == BASIC_THETA and ps != s) or (algo == PHI_STAR and s != start)
+                if try_path2 and algo == PHI_STAR:
+                    # Phi*: path 2 only within the angle range, lb <= θ(t) <= ub. Tested first:
+                    # outside it t can only take path 1, whose test (g1 < g(t)) needs no g2.
+                    # The comparison is the keys' (see _pseudo_angle): a bound of winding w
+                    # has a key in 4w + (-2, 2] and θ(t) one in (-2, 2], so w alone decides
+                    # unless w = 0; then a lower bound lies in (-π, 0], an upper one in
+                    # [0, π], and on t's side of the ray the cross product orders them
+                    # exactly as their keys (an upper bound on the ray and t opposite it:
+                    # cross 0, dot < 0, t beyond it).
+                    tx2 = 2 * (nx - psx)  # the ray parent(s)→t
+                    ty2 = 2 * (ny - psy)
+                    ct = rx2 * ty2 - ry2 * tx2
+                    if lw == _NO_BOUND or lw < 0:
+                        in_lo = True
+                    elif lw > 0:
+                        in_lo = False
+                    else:
+                        in_lo = ct >= 0 or lx * ty2 - ly * tx2 >= 0
+                    if uw == _NO_BOUND or uw > 0:
+                        in_hi = True
+                    elif uw < 0:
+                        in_hi = False
+                    elif ct < 0 or (ct == 0 and rx2 * tx2 + ry2 * ty2 > 0):
+                        in_hi = True
+                    else:
+                        cu = ux * ty2 - uy * tx2
+                        in_hi = cu < 0 or (cu == 0 and ux * tx2 + uy * ty2 > 0)
+                    try_path2 = in_lo and in_hi
                 if try_path2:
                     g2 = gps + _edge_cost(risk, risk_mode, psx, psy, nx, ny, kg, ke)
                     if g2 >= gt and g1 >= gt:
@@ -820,11 +857,6 @@ def search(passable, risk, sx, sy, gx, gy, kg, kh, ke, risk_mode, algo, trace,
                         # right only under the triangle inequality; integrated risk breaks
                         # it (a shortcut over risky cells), so keep the cheaper path.
                         try_path2 = False
-                    elif algo == PHI_STAR:
-                        th = ang[k]
-                        if th != th:  # not computed by UpdateBounds
-                            th = _angle_key(2 * psx, 2 * psy, 2 * (sxx - psx), 2 * (syy - psy), 2 * nx, 2 * ny)
-                        try_path2 = lbk <= th and th <= ubk
                 if try_path2:
                     los_checks += 1
                     ok = los_kernel(passable, psx, psy, nx, ny)
