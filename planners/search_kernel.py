@@ -429,22 +429,48 @@ def _update_bounds(s, start, parent, closed, bnd, wnd, flat, w, h):
         bnd[us, 2] = bpx
         bnd[us, 3] = bpy
         wnd[us, 1] = 0
-    for k in range(8):
+    # The passable neighbours t that bound s: "same" (closed, with the parent p, not the
+    # start: its bounds carry over) and "nearer" (|p→t| < |p→s|, not p, not same: its
+    # direction bounds s). Inside the map they are classified as bitmasks without
+    # branches (which neighbours are closed, or share the parent, is as good as random
+    # to a branch predictor), then visited in k order.
+    m_same = 0
+    m_near = 0
+    if interior:
+        m_closed = 0
+        for k in range(8):
+            ut = us + np.uint64(_DX[k] + _DY[k] * w)
+            cl = np.int64(closed[ut])
+            sm = cl & np.int64(parent[ut] == p) & np.int64(np.int64(ut) != start)
+            nr = np.int64((sx + _DX[k] - ppx) ** 2 + (sy + _DY[k] - ppy) ** 2 < dps) & np.int64(np.int64(ut) != p)
+            m_closed |= cl << k
+            m_same |= sm << k
+            m_near |= (nr & (sm ^ 1)) << k
+        m_same &= free
+        m_near &= free
+        opened = free & ~m_closed
+    else:
+        for k in range(8):
+            if (free >> k) & 1 == 0:
+                continue
+            t = s + _DX[k] + _DY[k] * w
+            if not closed[np.uint64(t)]:
+                opened |= 1 << k
+                sm = False
+            else:
+                sm = parent[np.uint64(t)] == p and t != start
+            if sm:
+                m_same |= 1 << k
+            elif (sx + _DX[k] - ppx) ** 2 + (sy + _DY[k] - ppy) ** 2 < dps and p != t:
+                m_near |= 1 << k
+    m = m_same | m_near
+    while m != 0:
+        k = _LOW_BIT[np.uint64(m)]
+        m &= m - 1
+        same = (m_same >> k) & 1 != 0
         nx = sx + _DX[k]
         ny = sy + _DY[k]
-        t = s + _DX[k] + _DY[k] * w
-        ut = np.uint64(t)  # an unsigned index: no wraparound arithmetic
-        if (free >> k) & 1 == 0:
-            continue
-        if not closed[ut]:
-            opened |= 1 << k
-            same = False
-        else:
-            same = parent[ut] == p and t != start
-        dpt = (nx - ppx) ** 2 + (ny - ppy) ** 2
-        nearer = dpt < dps and p != t and not same
-        if not (same or nearer):
-            continue
+        ut = us + np.uint64(_DX[k] + _DY[k] * w)
         tx = 2 * nx - px2  # the ray p→t
         ty = 2 * ny - py2
         th_c = rx * ty - ry * tx
