@@ -556,6 +556,32 @@ def _update_bounds(s, start, parent, closed, bnd, wnd, flat, w, h):
     return lbk, ubk, opened & ~cut
 
 
+@njit(cache=True, nogil=True, error_model="numpy")
+def _in_range(lw, lx, ly, uw, ux, uy, rx, ry, tx, ty):
+    """Phi*'s path-2 test ``lb <= θ(t) <= ub``, decided on the bounds' vectors and windings.
+
+    ``(lx, ly)``/``(ux, uy)`` with windings ``lw``/``uw`` are the bounds as
+    :func:`_update_bounds` stores them (winding ``_NO_BOUND``: none), ``(rx, ry)`` the
+    ray p→s and ``(tx, ty)`` the ray p→t, all in doubled coordinates from p. The answer
+    is that of the keys, ``_bound_key`` of each bound against ``_pseudo_angle`` of t,
+    without their divisions. A lower bound is stored only with a key <= 0, so w <= 0,
+    and an upper one with a key >= 0, so w >= 0; a key lies in 4w + (-2, 2] and t's in
+    (-2, 2], so a nonzero w passes t alone. With w = 0 a lower bound lies in (-π, 0]
+    from the ray and an upper one in [0, π]: a t on the other side passes, and on the
+    same side the cross product orders the two directions as their keys (distinct grid
+    directions never share a key, parallel ones do). The one opposite pair, an upper
+    bound on the ray and t at the half turn, has cross 0 and dot < 0.
+    """
+    ct = rx * ty - ry * tx
+    if lw == 0 and ct < 0 and lx * ty - ly * tx < 0:
+        return False  # t clockwise of the lower bound
+    if uw == 0 and (ct > 0 or (ct == 0 and rx * tx + ry * ty < 0)):
+        cu = ux * ty - uy * tx
+        if cu > 0 or (cu == 0 and ux * tx + uy * ty < 0):
+            return False  # t counter-clockwise of the upper bound
+    return True
+
+
 # ----------------------------------------------------------------------- the search
 def new_workspace(n_cells: int) -> tuple:
     """Per-cell work arrays for :func:`search`, in the clean state it expects and leaves.
@@ -702,7 +728,7 @@ def search(passable, risk, sx, sy, gx, gy, kg, kh, ke, risk_mode, algo, trace,
     n_ev = np.int64(0)
     n_heap = 0
     opened = 0  # Phi*: the open neighbours of the node being expanded (bit k)
-    lw = uw = np.int16(_NO_BOUND)  # and its bounds: windings and vectors
+    lw = uw = np.int64(_NO_BOUND)  # and its bounds: windings and vectors
     lx = ly = ux = uy = rx2 = ry2 = np.int64(0)
     expanded = 0
     los_checks = 0
@@ -789,10 +815,10 @@ def search(passable, risk, sx, sy, gx, gy, kg, kh, ke, risk_mode, algo, trace,
             if algo == PHI_STAR:
                 lbk, ubk, opened = _update_bounds(s, start, parent, closed, bnd, wnd, flat, w, h)
                 # The path-2 tests below compare directions with the bounds as vectors (doubled
-                # coordinates from the parent) and windings, not keys: see the path-2 test.
+                # coordinates from the parent) and windings, not keys: see _in_range.
                 us = np.uint64(s)
-                lw = wnd[us, 0]
-                uw = wnd[us, 1]
+                lw = np.int64(wnd[us, 0])
+                uw = np.int64(wnd[us, 1])
                 lx = np.int64(bnd[us, 0])
                 ly = np.int64(bnd[us, 1])
                 ux = np.int64(bnd[us, 2])
@@ -847,33 +873,9 @@ def search(passable, risk, sx, sy, gx, gy, kg, kh, ke, risk_mode, algo, trace,
                     new_g = g1
                     try_path2 = (algo == BASIC_THETA and ps != s) or (algo == PHI_STAR and s != start)
                 if try_path2 and algo == PHI_STAR:
-                    # Phi*: path 2 only within the angle range, lb <= θ(t) <= ub. Tested first:
-                    # outside it t can only take path 1, whose test (g1 < g(t)) needs no g2.
-                    # The comparison is the keys' (see _pseudo_angle): a bound of winding w
-                    # has a key in 4w + (-2, 2] and θ(t) one in (-2, 2], so w alone decides
-                    # unless w = 0; then a lower bound lies in (-π, 0], an upper one in
-                    # [0, π], and on t's side of the ray the cross product orders them
-                    # exactly as their keys (an upper bound on the ray and t opposite it:
-                    # cross 0, dot < 0, t beyond it).
-                    tx2 = 2 * (nx - psx)  # the ray parent(s)→t
-                    ty2 = 2 * (ny - psy)
-                    ct = rx2 * ty2 - ry2 * tx2
-                    if lw == _NO_BOUND or lw < 0:
-                        in_lo = True
-                    elif lw > 0:
-                        in_lo = False
-                    else:
-                        in_lo = ct >= 0 or lx * ty2 - ly * tx2 >= 0
-                    if uw == _NO_BOUND or uw > 0:
-                        in_hi = True
-                    elif uw < 0:
-                        in_hi = False
-                    elif ct < 0 or (ct == 0 and rx2 * tx2 + ry2 * ty2 > 0):
-                        in_hi = True
-                    else:
-                        cu = ux * ty2 - uy * tx2
-                        in_hi = cu < 0 or (cu == 0 and ux * tx2 + uy * ty2 > 0)
-                    try_path2 = in_lo and in_hi
+                    # Phi*: path 2 only within the angle range. Tested first: outside it t can
+                    # only take path 1, whose test (g1 < g(t)) needs no g2.
+                    try_path2 = _in_range(lw, lx, ly, uw, ux, uy, rx2, ry2, 2 * (nx - psx), 2 * (ny - psy))
                 if try_path2:
                     g2 = gps + _edge_cost(risk, risk_mode, psx, psy, nx, ny, kg, ke)
                     if g2 >= gt and g1 >= gt:

@@ -166,3 +166,67 @@ def test_incremental_phi_star_first_search_is_phi_stars_search_backwards():
         if found:
             assert [tuple(c) for c in path.tolist()] == ref_path[::-1]
             assert (expanded, los) == (ref_expanded, ref_los)
+
+
+
+def _ray_angle(r, v):
+    """The angle of direction ``v`` from the ray ``r``, in (-π, π], to 50 digits."""
+    return mpmath.atan2(r[0] * v[1] - r[1] * v[0], r[0] * v[0] + r[1] * v[1])
+
+
+def test_the_path2_range_test_on_vectors_is_the_test_on_angles():
+    """_in_range (cross products, windings) against exact angles and against the kernel's keys.
+
+    A bound is the angle of its vector from the ray plus 2π per winding; stored lower
+    bounds are <= 0 and upper ones >= 0 (what UpdateBounds keeps). The directions are
+    drawn so that the ties come up: t on the ray and at the half turn, bounds parallel
+    to t (equal angles) and on the ray, wrapped bounds.
+    """
+    from planners.search_kernel import _NO_BOUND, _bound_key, _in_range, _pseudo_angle
+
+    rng = np.random.default_rng(11)
+
+    def vec(m=7):
+        while True:
+            v = (int(rng.integers(-m, m + 1)), int(rng.integers(-m, m + 1)))
+            if v != (0, 0):
+                return v
+
+    checked = {"in": 0, "out": 0, "tie": 0}
+    for _ in range(6000):
+        r = vec()
+        r = (2 * r[0], 2 * r[1])  # doubled coordinates, as the kernel's rays
+        kind = rng.integers(4)
+        k = int(rng.integers(1, 4))
+        t = [vec(), (k * r[0], k * r[1]), (-k * r[0], -k * r[1]), vec()][kind]
+
+        def bound(lower):
+            if rng.random() < 0.15:
+                return _NO_BOUND, (0, 0)
+            pick = rng.integers(4)
+            v = [vec(), (k * t[0], k * t[1]), (r[0], r[1]), vec()][pick]  # free, parallel to t, on the ray
+            ang = _ray_angle(r, v)
+            if rng.random() < 0.2:  # wrapped past the half turn
+                return (-1 if lower else 1), v
+            if (lower and ang > 0) or (not lower and ang < 0):
+                v = (-v[0], -v[1])  # the other half: a stored bound of winding 0
+                ang = _ray_angle(r, v)
+                if (lower and ang > 0) or (not lower and ang < 0):  # the half turn: no winding-0 lower bound
+                    return (-1 if lower else 1), v
+            return 0, v
+
+        lw, lv = bound(True)
+        uw, uv = bound(False)
+        got = _in_range(lw, lv[0], lv[1], uw, uv[0], uv[1], r[0], r[1], t[0], t[1])
+        th = _ray_angle(r, t)
+        lo = -mpmath.inf if lw == _NO_BOUND else _ray_angle(r, lv) + 2 * mpmath.pi * lw
+        hi = mpmath.inf if uw == _NO_BOUND else _ray_angle(r, uv) + 2 * mpmath.pi * uw
+        exact = _le(lo, th) and _le(th, hi)
+        ct, dt = r[0] * t[1] - r[1] * t[0], r[0] * t[0] + r[1] * t[1]
+        lbk = -math.inf if lw == _NO_BOUND else _bound_key(lv[0], lv[1], lw, r[0], r[1])
+        ubk = math.inf if uw == _NO_BOUND else _bound_key(uv[0], uv[1], uw, r[0], r[1])
+        keys = lbk <= _pseudo_angle(ct, dt) <= ubk
+        assert got == exact == keys, (r, t, lw, lv, uw, uv)
+        checked["in" if got else "out"] += 1
+        checked["tie"] += bool(abs(th - lo) < _EPS or abs(th - hi) < _EPS)
+    assert min(checked.values()) > 300, checked
