@@ -436,33 +436,164 @@ def _update_bounds(s, start, parent, closed, bnd, wnd, flat, w, h):
     # to a branch predictor), then visited in k order.
     m_same = 0
     m_near = 0
-    if interior:
-        m_closed = 0
-        for k in range(8):
-            ut = us + np.uint64(_DX[k] + _DY[k] * w)
-            cl = np.int64(closed[ut])
-            sm = cl & np.int64(parent[ut] == p) & np.int64(np.int64(ut) != start)
-            nr = np.int64((sx + _DX[k] - ppx) ** 2 + (sy + _DY[k] - ppy) ** 2 < dps) & np.int64(np.int64(ut) != p)
-            m_closed |= cl << k
-            m_same |= sm << k
-            m_near |= (nr & (sm ^ 1)) << k
-        m_same &= free
-        m_near &= free
-        opened = free & ~m_closed
-    else:
-        for k in range(8):
-            if (free >> k) & 1 == 0:
-                continue
-            t = s + _DX[k] + _DY[k] * w
-            if not closed[np.uint64(t)]:
-                opened |= 1 << k
-                sm = False
-            else:
-                sm = parent[np.uint64(t)] == p and t != start
-            if sm:
-                m_same |= 1 << k
-            elif (sx + _DX[k] - ppx) ** 2 + (sy + _DY[k] - ppy) ** 2 < dps and p != t:
-                m_near |= 1 << k
+    m_closed = 0
+    ustart = np.uint64(start)
+    up = np.uint64(p)
+    for k in range(8):
+        # a neighbour outside the map (not free) reads s's own entries instead; the
+        # masks below drop whatever they give
+        ut = us + np.uint64(_DX[k] + _DY[k] * w) if (free >> k) & 1 else us
+        cl = closed[ut]
+        sm = cl & (parent[ut] == p) & (ut != ustart)
+        nr = ((sx + _DX[k] - ppx) ** 2 + (sy + _DY[k] - ppy) ** 2 < dps) & (ut != up) & (not sm)
+        m_closed |= cl << k
+        m_same |= sm << k
+        m_near |= nr << k
+    m_same &= free
+    m_near &= free
+    opened = free & ~m_closed
+    m = m_same | m_near
+    while m != 0:
+        k = _LOW_BIT[np.uint64(m)]
+        m &= m - 1
+        same = (m_same >> k) & 1 != 0
+        nx = sx + _DX[k]
+        ny = sy + _DY[k]
+        ut = us + np.uint64(_DX[k] + _DY[k] * w)
+        tx = 2 * nx - px2  # the ray p→t
+        ty = 2 * ny - py2
+        th_c = rx * ty - ry * tx
+        th_d = rx * tx + ry * ty
+        # Keys (a division each) are computed only for candidates that can move a bound.
+        # A lower bound lies in (-π, 0] from the ray and an upper one in [0, π]; within a
+        # side, the cross product with the bound so far orders winding-0 directions as
+        # their keys do (the keys of distinct grid directions never round together), so
+        # a candidate that is not strictly beyond it is skipped: its key could not pass
+        # the strict comparison below. (An upper bound at the half turn is opposite a
+        # candidate on the ray: cross 0, dot < 0; that pair is keyed.)
+        th_side = 0
+        if same:
+            # t's bounds, measured from p→t, seen from p→s: the published lb(t) + θ. The
+            # ray p→t is within a quarter turn of p→s, so the sum wraps past ±π exactly
+            # when the bound changes side the "wrong" way round. (t is closed: no path-2
+            # test of this expansion asks for its own angle.)
+            th_side = _side(th_c, th_d)
+        # Each candidate for the lower (j = 0) or the upper (j = 1) bound: for a same t
+        # its own bounds, for a nearer t its direction.
+        for j in range(2):
+            uj = np.uint64(j)
+            if same:
+                wt = np.int64(wnd[ut, uj])
+                if wt == _NO_BOUND:
+                    continue
+                bx = np.int64(bnd[ut, 2 * uj])
+                by = np.int64(bnd[ut, 2 * uj + 1])
+                c = rx * by - ry * bx
+                d = rx * bx + ry * by
+                side_s = _side(c, d)
+                # the wrap: t on one side of p→s, the bound on the other side of p→s but on
+                # t's side of p→t (the side of the bound from p→t is needed only then)
+                if th_side * side_s < 0 and _side(tx * by - ty * bx, tx * bx + ty * by) == th_side:
+                    wt += th_side
+                # v = 4 wt + (a key in (-2, 2]): its sign and its order against a bound
+                # of another winding follow from wt alone
+                if j == 0 and (wt > 0 or (wt == 0 and side_s > 0) or (wt < 0 and lbk > -2.0)):
+                    continue  # v > 0, or v <= -2 < lbk
+                if j == 1 and (wt < 0 or (wt == 0 and c < 0) or (wt > 0 and ubk < 2.0)):
+                    continue  # v < 0, or v >= 2 > ubk
+            else:  # nearer: a neighbour nearer p bounds the ray at its own direction
+                if (th_c >= 0) if j == 0 else (th_c <= 0):
+                    continue
+                wt = np.int64(0)
+                bx = tx
+                by = ty
+                c = th_c
+                d = th_d
+            if wt == 0 and wnd[us, uj] == 0:  # a bound so far of winding 0: compare the vectors
+                cr = np.int64(bnd[us, 2 * uj]) * by - np.int64(bnd[us, 2 * uj + 1]) * bx
+                if j == 0 and cr <= 0:
+                    continue
+                if j == 1 and (cr > 0 or (cr == 0 and bnd[us, 2 * uj] * bx + bnd[us, 2 * uj + 1] * by > 0)):
+                    continue
+            v = 4.0 * wt + _pseudo_angle(c, d)
+            if (v <= 0.0 and v > lbk) if j == 0 else (v >= 0.0 and v < ubk):
+                if j == 0:
+                    lbk = v
+                else:
+                    ubk = v
+                bnd[us, 2 * uj] = bx
+                bnd[us, 2 * uj + 1] = by
+                wnd[us, uj] = wt
+    return lbk, ubk, opened & ~cut
+    p = parent[us]
+    ppx = p % w
+    ppy = p // w
+    px2 = 2 * ppx
+    py2 = 2 * ppy
+    rx = 2 * sx - px2
+    ry = 2 * sy - py2
+    dps = (sx - ppx) ** 2 + (sy - ppy) ** 2
+    reach = abs(rx) + abs(ry)
+    us = np.uint64(s)
+    opened = 0  # bit k: neighbour k is passable and not closed (filled below)
+    free = ~blocked & 255
+    has_n = False
+    has_p = False
+    bnx = np.int64(0)
+    bny = np.int64(0)
+    bpx = np.int64(0)
+    bpy = np.int64(0)
+    while blocked != 0:
+        k = _LOW_BIT[blocked]
+        blocked &= blocked - 1
+        cx = 2 * (sx + _DX[k]) - px2
+        cy = 2 * (sy + _DY[k]) - py2
+        base = rx * cy - ry * cx
+        vy_n = cy + 1 if cx > 0 else (cy - 1 if cx < 0 or cy > 0 else cy + 1)
+        vx_n = cx - 1 if vy_n > 0 else cx + 1
+        vy_p = cy - 1 if cx > 0 else (cy + 1 if cx < 0 or cy < 0 else cy - 1)
+        vx_p = cx + 1 if vy_p > 0 else cx - 1
+        take_n = (base < -reach) & ((not has_n) | (bnx * vy_n - bny * vx_n > 0))
+        take_p = (base > reach) & ((not has_p) | (bpx * vy_p - bpy * vx_p < 0))
+        bnx = vx_n if take_n else bnx
+        bny = vy_n if take_n else bny
+        bpx = vx_p if take_p else bpx
+        bpy = vy_p if take_p else bpy
+        has_n = has_n | take_n
+        has_p = has_p | take_p
+    if has_n:
+        lbk = _bound_key(bnx, bny, 0, rx, ry)
+        bnd[us, 0] = bnx
+        bnd[us, 1] = bny
+        wnd[us, 0] = 0
+    if has_p:
+        ubk = _bound_key(bpx, bpy, 0, rx, ry)
+        bnd[us, 2] = bpx
+        bnd[us, 3] = bpy
+        wnd[us, 1] = 0
+    # The passable neighbours t that bound s: "same" (closed, with the parent p, not the
+    # start: its bounds carry over) and "nearer" (|p→t| < |p→s|, not p, not same: its
+    # direction bounds s). Inside the map they are classified as bitmasks without
+    # branches (which neighbours are closed, or share the parent, is as good as random
+    # to a branch predictor), then visited in k order.
+    m_same = 0
+    m_near = 0
+    m_closed = 0
+    ustart = np.uint64(start)
+    up = np.uint64(p)
+    for k in range(8):
+        # a neighbour outside the map (not free) reads s's own entries instead; the
+        # masks below drop whatever they give
+        ut = us + np.uint64(_DX[k] + _DY[k] * w) if (free >> k) & 1 else us
+        cl = closed[ut]
+        sm = cl & (parent[ut] == p) & (ut != ustart)
+        nr = ((sx + _DX[k] - ppx) ** 2 + (sy + _DY[k] - ppy) ** 2 < dps) & (ut != up) & (not sm)
+        m_closed |= cl << k
+        m_same |= sm << k
+        m_near |= nr << k
+    m_same &= free
+    m_near &= free
+    opened = free & ~m_closed
     m = m_same | m_near
     while m != 0:
         k = _LOW_BIT[np.uint64(m)]
