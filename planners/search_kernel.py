@@ -42,6 +42,8 @@ NODE_RISK, SEGMENT_RISK = 0, 1
 
 _DX = np.array([1, 0, -1, 0, 1, -1, -1, 1], dtype=np.int64)
 _DY = np.array([0, 1, 0, -1, 1, 1, -1, -1], dtype=np.int64)
+#: The index of the lowest set bit of a byte (8 for none): walks a neighbour bitmask in k order.
+_LOW_BIT = np.array([8] + [(m & -m).bit_length() - 1 for m in range(1, 256)], dtype=np.int64)
 
 
 # ----------------------------------------------------------------------------- heap
@@ -115,15 +117,18 @@ def _key_less(fa, ha, a, fb, hb, b):
 @njit(cache=True, nogil=True, error_model="numpy")
 def _entry_less(hcell, hf, hh, i, j):
     """Whether the heap's entry at position ``i`` comes before the one at ``j``."""
-    return _key_less(hf[i], hh[i], np.int64(hcell[i]), hf[j], hh[j], np.int64(hcell[j]))
+    ui = np.uint64(i)
+    uj = np.uint64(j)
+    return _key_less(hf[ui], hh[ui], np.int64(hcell[ui]), hf[uj], hh[uj], np.int64(hcell[uj]))
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
 def _heap_put(hcell, hf, hh, pos, i, c, f, hv):
-    hcell[i] = c
-    hf[i] = f
-    hh[i] = hv
-    pos[c] = i
+    ui = np.uint64(i)
+    hcell[ui] = c
+    hf[ui] = f
+    hh[ui] = hv
+    pos[np.uint64(c)] = i
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
@@ -131,9 +136,10 @@ def _heap_up(hcell, hf, hh, pos, i, c, f, hv):
     """Place cell ``c`` with key ``(f, hv)`` at position ``i`` (a hole) and move it up."""
     while i > 0:
         p = (i - 1) >> 2
-        if not _key_less(f, hv, c, hf[p], hh[p], np.int64(hcell[p])):
+        up = np.uint64(p)
+        if not _key_less(f, hv, c, hf[up], hh[up], np.int64(hcell[up])):
             break
-        _heap_put(hcell, hf, hh, pos, i, np.int64(hcell[p]), hf[p], hh[p])
+        _heap_put(hcell, hf, hh, pos, i, np.int64(hcell[up]), hf[up], hh[up])
         i = p
     _heap_put(hcell, hf, hh, pos, i, c, f, hv)
 
@@ -157,9 +163,10 @@ def _heap_down(hcell, hf, hh, pos, n):
             for j in range(b + 1, n):
                 if _entry_less(hcell, hf, hh, j, b):
                     b = j
-        if not _key_less(hf[b], hh[b], np.int64(hcell[b]), f, hv, c):
+        ub = np.uint64(b)
+        if not _key_less(hf[ub], hh[ub], np.int64(hcell[ub]), f, hv, c):
             break
-        _heap_put(hcell, hf, hh, pos, i, np.int64(hcell[b]), hf[b], hh[b])
+        _heap_put(hcell, hf, hh, pos, i, np.int64(hcell[ub]), hf[ub], hh[ub])
         i = b
     _heap_put(hcell, hf, hh, pos, i, c, f, hv)
 
@@ -333,7 +340,7 @@ def stored_bounds(s, parent, bnd, wnd, w):
 
 # ---------------------------------------------------------------------------- Phi*
 @njit(cache=True, nogil=True, error_model="numpy")
-def _update_bounds(s, start, parent, closed, bnd, wnd, passable, w, h, ang):
+def _update_bounds(s, start, parent, closed, bnd, wnd, flat, w, h):
     """Phi*'s UpdateBounds(s), with forbidden squares adjacent to the centre ``s``.
 
     Angles are measured at p = parent(s) from the ray p→s. The published bounds are
@@ -344,21 +351,39 @@ def _update_bounds(s, start, parent, closed, bnd, wnd, passable, w, h, ang):
     so that a bound swept past ±π behaves as the real-valued sum does). Compared
     through :func:`_pseudo_angle`: cross and dot products, no atan2.
 
-    Returns ``(lb, ub)`` as keys relative to p→s (±inf: no bound) and fills ``ang[k]``,
-    the key of the k-th neighbour that the expansion's path-2 tests reuse (NaN where
-    not computed).
+    Returns ``(lb, ub, opened)``: the bounds as keys relative to p→s (±inf: no bound),
+    and a bitmask of the neighbours the expansion may update (bit k: neighbour k is
+    inside the map, passable, not closed, and no diagonal past a blocked side square).
     """
-    wnd[s, 0] = _NO_BOUND
-    wnd[s, 1] = _NO_BOUND
+    us = np.uint64(s)  # unsigned indices (cells are never negative): no wraparound arithmetic
+    wnd[us, 0] = _NO_BOUND
+    wnd[us, 1] = _NO_BOUND
     lbk = -math.inf
     ubk = math.inf
-    for k in range(8):
-        ang[k] = np.nan
-    if s == start:
-        return lbk, ubk
-    p = parent[s]
     sx = s % w
     sy = s // w
+    interior = 0 < sx < w - 1 and 0 < sy < h - 1  # all eight neighbours inside the map
+    # blocked: bit k set where neighbour k is forbidden or outside the map
+    blocked = 0
+    if interior:
+        for k in range(8):
+            blocked |= (flat[np.uint64(s + _DX[k] + _DY[k] * w)] == 0) << k
+    else:
+        for k in range(8):
+            bx = sx + _DX[k]
+            by = sy + _DY[k]
+            if not (0 <= bx < w and 0 <= by < h) or flat[np.uint64(s + _DX[k] + _DY[k] * w)] == 0:
+                blocked |= 1 << k
+    # the diagonal steps that would cut a blocked side square's corner (bits 4..7)
+    cut = ((((blocked | (blocked >> 1)) & 1) << 4) | ((((blocked >> 1) | (blocked >> 2)) & 1) << 5)
+           | ((((blocked >> 2) | (blocked >> 3)) & 1) << 6) | (((blocked | (blocked >> 3)) & 1) << 7))
+    if s == start:
+        opened = 0
+        for k in range(8):
+            if (blocked >> k) & 1 == 0 and not closed[np.uint64(s + _DX[k] + _DY[k] * w)]:
+                opened |= 1 << k
+        return lbk, ubk, opened & ~cut
+    p = parent[us]
     ppx = p % w
     ppy = p // w
     px2 = 2 * ppx
@@ -366,120 +391,166 @@ def _update_bounds(s, start, parent, closed, bnd, wnd, passable, w, h, ang):
     rx = 2 * sx - px2
     ry = 2 * sy - py2
     dps = (sx - ppx) ** 2 + (sy - ppy) ** 2
+    reach = abs(rx) + abs(ry)
+    us = np.uint64(s)
+    opened = 0  # bit k: neighbour k is passable and not closed (filled below)
+    free = ~blocked & 255
+    has_n = False
+    has_p = False
+    bnx = np.int64(0)
+    bny = np.int64(0)
+    bpx = np.int64(0)
+    bpy = np.int64(0)
+    while blocked != 0:
+        k = _LOW_BIT[blocked]
+        blocked &= blocked - 1
+        cx = 2 * (sx + _DX[k]) - px2
+        cy = 2 * (sy + _DY[k]) - py2
+        base = rx * cy - ry * cx
+        vy_n = cy + 1 if cx > 0 else (cy - 1 if cx < 0 or cy > 0 else cy + 1)
+        vx_n = cx - 1 if vy_n > 0 else cx + 1
+        vy_p = cy - 1 if cx > 0 else (cy + 1 if cx < 0 or cy < 0 else cy - 1)
+        vx_p = cx + 1 if vy_p > 0 else cx - 1
+        take_n = (base < -reach) & ((not has_n) | (bnx * vy_n - bny * vx_n > 0))
+        take_p = (base > reach) & ((not has_p) | (bpx * vy_p - bpy * vx_p < 0))
+        bnx = vx_n if take_n else bnx
+        bny = vy_n if take_n else bny
+        bpx = vx_p if take_p else bpx
+        bpy = vy_p if take_p else bpy
+        has_n = has_n | take_n
+        has_p = has_p | take_p
+    if has_n:
+        lbk = _bound_key(bnx, bny, 0, rx, ry)
+        bnd[us, 0] = bnx
+        bnd[us, 1] = bny
+        wnd[us, 0] = 0
+    if has_p:
+        ubk = _bound_key(bpx, bpy, 0, rx, ry)
+        bnd[us, 2] = bpx
+        bnd[us, 3] = bpy
+        wnd[us, 1] = 0
+    # The passable neighbours t that bound s: "same" (closed, with the parent p, not the
+    # start: its bounds carry over) and "nearer" (|p→t| < |p→s|, not p, not same: its
+    # direction bounds s). Inside the map they are classified as bitmasks without
+    # branches (which neighbours are closed, or share the parent, is as good as random
+    # to a branch predictor), then visited in k order.
+    m_same = 0
+    m_near = 0
+    m_closed = 0
+    ustart = np.uint64(start)
+    up = np.uint64(p)
     for k in range(8):
-        bx = sx + _DX[k]
-        by = sy + _DY[k]
-        if 0 <= bx < w and 0 <= by < h and passable[by, bx] != 0:
-            continue
-        # a forbidden (or outside) square: which side of the ray p→s is it on?
-        # Seen from p, a convex square spans the angles of its corners. One that lies
-        # wholly on one side of the ray p→s bounds how far the ray may turn that way:
-        # to its nearest corner. (The original's bound 0 is the case of a square
-        # touching the vertex s; our nodes are centres, 0.5 away from any neighbour.)
-        # The corners' cross products with the ray are the centre's ± |rx| ± |ry|: a
-        # square within that of the ray has corners on both sides (or on it), no bound.
-        base = rx * (2 * by - py2) - ry * (2 * bx - px2)
-        reach = abs(rx) + abs(ry)
-        if -reach <= base <= reach:
-            continue
-        n_neg = 0
-        n_pos = 0
-        # extreme corners on each side, chosen by exact cross products
-        bnx = 0
-        bny = 0
-        bpx = 0
-        bpy = 0
-        for cx in (2 * bx - 1, 2 * bx + 1):
-            for cy in (2 * by - 1, 2 * by + 1):
-                vx = cx - px2
-                vy = cy - py2
-                cr = rx * vy - ry * vx  # exact side test in doubled coordinates
-                if cr < 0:
-                    # the negative-side corner nearest the ray has the largest angle
-                    if n_neg == 0 or bnx * vy - bny * vx > 0:
-                        bnx = vx
-                        bny = vy
-                    n_neg += 1
-                elif cr > 0:
-                    if n_pos == 0 or bpx * vy - bpy * vx < 0:
-                        bpx = vx
-                        bpy = vy
-                    n_pos += 1
-        # A corner at a smaller angle than the bound found so far cannot raise it (the
-        # keys are monotone in the angle): only the others need their key.
-        if n_neg == 4 and (lbk == -math.inf or bnd[s, 0] * bny - bnd[s, 1] * bnx >= 0):
-            key = _bound_key(bnx, bny, 0, rx, ry)
-            if key > lbk:
-                lbk = key
-                bnd[s, 0] = bnx
-                bnd[s, 1] = bny
-                wnd[s, 0] = 0
-        if n_pos == 4 and (ubk == math.inf or bnd[s, 2] * bpy - bnd[s, 3] * bpx <= 0):
-            key = _bound_key(bpx, bpy, 0, rx, ry)
-            if key < ubk:
-                ubk = key
-                bnd[s, 2] = bpx
-                bnd[s, 3] = bpy
-                wnd[s, 1] = 0
-    for k in range(8):
+        # a neighbour outside the map (not free) reads s's own entries instead; the
+        # masks below drop whatever they give
+        ut = us + np.uint64(_DX[k] + _DY[k] * w) if (free >> k) & 1 else us
+        cl = closed[ut]
+        sm = cl & (parent[ut] == p) & (ut != ustart)
+        nr = ((sx + _DX[k] - ppx) ** 2 + (sy + _DY[k] - ppy) ** 2 < dps) & (ut != up) & (not sm)
+        m_closed |= cl << k
+        m_same |= sm << k
+        m_near |= nr << k
+    m_same &= free
+    m_near &= free
+    opened = free & ~m_closed
+    m = m_same | m_near
+    while m != 0:
+        k = _LOW_BIT[np.uint64(m)]
+        m &= m - 1
+        same = (m_same >> k) & 1 != 0
         nx = sx + _DX[k]
         ny = sy + _DY[k]
-        if nx < 0 or ny < 0 or nx >= w or ny >= h or passable[ny, nx] == 0:
-            continue
-        t = ny * w + nx
-        same = closed[t] and parent[t] == p and t != start
-        dpt = (nx - ppx) ** 2 + (ny - ppy) ** 2
-        nearer = dpt < dps and p != t and not same
-        if not (same or nearer):
-            continue
+        ut = us + np.uint64(_DX[k] + _DY[k] * w)
         tx = 2 * nx - px2  # the ray p→t
         ty = 2 * ny - py2
         th_c = rx * ty - ry * tx
         th_d = rx * tx + ry * ty
-        th = _pseudo_angle(th_c, th_d)
-        ang[k] = th
+        # Keys (a division each) are computed only for candidates that can move a bound.
+        # A lower bound lies in (-π, 0] from the ray and an upper one in [0, π]; within a
+        # side, the cross product with the bound so far orders winding-0 directions as
+        # their keys do (the keys of distinct grid directions never round together), so
+        # a candidate that is not strictly beyond it is skipped: its key could not pass
+        # the strict comparison below. (An upper bound at the half turn is opposite a
+        # candidate on the ray: cross 0, dot < 0; that pair is keyed.)
+        th_side = 0
         if same:
             # t's bounds, measured from p→t, seen from p→s: the published lb(t) + θ. The
             # ray p→t is within a quarter turn of p→s, so the sum wraps past ±π exactly
-            # when the bound changes side the "wrong" way round.
+            # when the bound changes side the "wrong" way round. (t is closed: no path-2
+            # test of this expansion asks for its own angle.)
             th_side = _side(th_c, th_d)
-            for j in range(2):
-                wt = wnd[t, j]
+        # Each candidate for the lower (j = 0) or the upper (j = 1) bound: for a same t
+        # its own bounds, for a nearer t its direction.
+        for j in range(2):
+            uj = np.uint64(j)
+            if same:
+                wt = np.int64(wnd[ut, uj])
                 if wt == _NO_BOUND:
                     continue
-                bx = bnd[t, 2 * j]
-                by = bnd[t, 2 * j + 1]
-                side_t = _side(tx * by - ty * bx, tx * bx + ty * by)
+                bx = np.int64(bnd[ut, 2 * uj])
+                by = np.int64(bnd[ut, 2 * uj + 1])
                 c = rx * by - ry * bx
                 d = rx * bx + ry * by
                 side_s = _side(c, d)
-                if th_side > 0 and side_t > 0 and side_s < 0:
-                    wt += 1
-                elif th_side < 0 and side_t < 0 and side_s > 0:
-                    wt -= 1
-                v = 4.0 * wt + _pseudo_angle(c, d)
-                if j == 0 and v <= 0.0 and v > lbk:
+                # the wrap: t on one side of p→s, the bound on the other side of p→s but on
+                # t's side of p→t (the side of the bound from p→t is needed only then)
+                if th_side * side_s < 0 and _side(tx * by - ty * bx, tx * bx + ty * by) == th_side:
+                    wt += th_side
+                # v = 4 wt + (a key in (-2, 2]): its sign and its order against a bound
+                # of another winding follow from wt alone
+                if j == 0 and (wt > 0 or (wt == 0 and side_s > 0) or (wt < 0 and lbk > -2.0)):
+                    continue  # v > 0, or v <= -2 < lbk
+                if j == 1 and (wt < 0 or (wt == 0 and c < 0) or (wt > 0 and ubk < 2.0)):
+                    continue  # v < 0, or v >= 2 > ubk
+            else:  # nearer: a neighbour nearer p bounds the ray at its own direction
+                if (th_c >= 0) if j == 0 else (th_c <= 0):
+                    continue
+                wt = np.int64(0)
+                bx = tx
+                by = ty
+                c = th_c
+                d = th_d
+            if wt == 0 and wnd[us, uj] == 0:  # a bound so far of winding 0: compare the vectors
+                cr = np.int64(bnd[us, 2 * uj]) * by - np.int64(bnd[us, 2 * uj + 1]) * bx
+                if j == 0 and cr <= 0:
+                    continue
+                if j == 1 and (cr > 0 or (cr == 0 and bnd[us, 2 * uj] * bx + bnd[us, 2 * uj + 1] * by > 0)):
+                    continue
+            v = 4.0 * wt + _pseudo_angle(c, d)
+            if (v <= 0.0 and v > lbk) if j == 0 else (v >= 0.0 and v < ubk):
+                if j == 0:
                     lbk = v
-                    bnd[s, 0] = bx
-                    bnd[s, 1] = by
-                    wnd[s, 0] = wt
-                elif j == 1 and v >= 0.0 and v < ubk:
+                else:
                     ubk = v
-                    bnd[s, 2] = bx
-                    bnd[s, 3] = by
-                    wnd[s, 1] = wt
-        if nearer:
-            if th < 0.0 and th > lbk:
-                lbk = th
-                bnd[s, 0] = tx
-                bnd[s, 1] = ty
-                wnd[s, 0] = 0
-            if th > 0.0 and th < ubk:
-                ubk = th
-                bnd[s, 2] = tx
-                bnd[s, 3] = ty
-                wnd[s, 1] = 0
-    return lbk, ubk
+                bnd[us, 2 * uj] = bx
+                bnd[us, 2 * uj + 1] = by
+                wnd[us, uj] = wt
+    return lbk, ubk, opened & ~cut
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
+def _in_range(lw, lx, ly, uw, ux, uy, rx, ry, tx, ty):
+    """Phi*'s path-2 test ``lb <= θ(t) <= ub``, decided on the bounds' vectors and windings.
+
+    ``(lx, ly)``/``(ux, uy)`` with windings ``lw``/``uw`` are the bounds as
+    :func:`_update_bounds` stores them (winding ``_NO_BOUND``: none), ``(rx, ry)`` the
+    ray p→s and ``(tx, ty)`` the ray p→t, all in doubled coordinates from p. The answer
+    is that of the keys, ``_bound_key`` of each bound against ``_pseudo_angle`` of t,
+    without their divisions. A lower bound is stored only with a key <= 0, so w <= 0,
+    and an upper one with a key >= 0, so w >= 0; a key lies in 4w + (-2, 2] and t's in
+    (-2, 2], so a nonzero w passes t alone. With w = 0 a lower bound lies in (-π, 0]
+    from the ray and an upper one in [0, π]: a t on the other side passes, and on the
+    same side the cross product orders the two directions as their keys (distinct grid
+    directions never share a key, parallel ones do). The one opposite pair, an upper
+    bound on the ray and t at the half turn, has cross 0 and dot < 0.
+    """
+    ct = rx * ty - ry * tx
+    if lw == 0 and ct < 0 and lx * ty - ly * tx < 0:
+        return False  # t clockwise of the lower bound
+    if uw == 0 and (ct > 0 or (ct == 0 and rx * tx + ry * ty < 0)):
+        cu = ux * ty - uy * tx
+        if cu > 0 or (cu == 0 and ux * tx + uy * ty < 0):
+            return False  # t counter-clockwise of the upper bound
+    return True
 
 
 # ----------------------------------------------------------------------- the search
@@ -615,7 +686,6 @@ def search(passable, risk, sx, sy, gx, gy, kg, kh, ke, risk_mode, algo, trace,
     h, w = passable.shape
     start = sy * w + sx
     goal = gy * w + gx
-    ang = np.empty(8)
     nbrs = np.empty(8, dtype=np.int64)
     flat = passable.ravel()
     n_touched = 0
@@ -628,8 +698,9 @@ def search(passable, risk, sx, sy, gx, gy, kg, kh, ke, risk_mode, algo, trace,
     fbuf = np.empty((cap, 2), dtype=np.float64)
     n_ev = np.int64(0)
     n_heap = 0
-    lbk = -math.inf  # Phi*'s bounds of the node being expanded
-    ubk = math.inf
+    opened = 0  # Phi*: the open neighbours of the node being expanded (bit k)
+    lw = uw = np.int64(_NO_BOUND)  # and its bounds: windings and vectors
+    lx = ly = ux = uy = rx2 = ry2 = np.int64(0)
     expanded = 0
     los_checks = 0
     guard_rejects = 0
@@ -707,14 +778,24 @@ def search(passable, risk, sx, sy, gx, gy, kg, kh, ke, risk_mode, algo, trace,
             if s == goal:
                 found = True
                 break
-            if algo == PHI_STAR:
-                lbk, ubk = _update_bounds(s, start, parent, closed, bnd, wnd, passable, w, h, ang)
-
             sxx = s % w
             syy = s // w
             ps = parent[s]
             psx = ps % w
             psy = ps // w
+            if algo == PHI_STAR:
+                lbk, ubk, opened = _update_bounds(s, start, parent, closed, bnd, wnd, flat, w, h)
+                # The path-2 tests below compare directions with the bounds as vectors (doubled
+                # coordinates from the parent) and windings, not keys: see _in_range.
+                us = np.uint64(s)
+                lw = np.int64(wnd[us, 0])
+                uw = np.int64(wnd[us, 1])
+                lx = np.int64(bnd[us, 0])
+                ly = np.int64(bnd[us, 1])
+                ux = np.int64(bnd[us, 2])
+                uy = np.int64(bnd[us, 3])
+                rx2 = 2 * (sxx - psx)  # the ray parent(s)→s
+                ry2 = 2 * (syy - psy)
             gs = g[s]  # neither s nor its parent (both closed) is updated below
             gps = g[ps]
             interior = 0 < sxx < w - 1 and 0 < syy < h - 1  # all eight neighbours inside the map
@@ -723,14 +804,19 @@ def search(passable, risk, sx, sy, gx, gy, kg, kh, ke, risk_mode, algo, trace,
                 ny = syy + _DY[k]
                 # _can_step, not closed, not _cuts_corner, written out: numba's IR-level inlining
                 # of the helper costs this loop 20-25 % (measured), so the hot loop keeps it inline
-                if not interior and (nx < 0 or ny < 0 or nx >= w or ny >= h):
-                    continue
                 t = s + _DX[k] + _DY[k] * w
-                if flat[t] == 0 or closed[t]:
-                    continue
-                if k >= 4 and (flat[s + _DX[k]] == 0 or flat[s + _DY[k] * w] == 0):
-                    continue
-                gt = g[t]
+                ut = np.uint64(t)
+                if algo == PHI_STAR:  # UpdateBounds has classified the neighbours
+                    if (opened >> k) & 1 == 0:
+                        continue
+                else:
+                    if not interior and (nx < 0 or ny < 0 or nx >= w or ny >= h):
+                        continue
+                    if flat[ut] == 0 or closed[ut]:
+                        continue
+                    if k >= 4 and (flat[np.uint64(s + _DX[k])] == 0 or flat[np.uint64(s + _DY[k] * w)] == 0):
+                        continue
+                gt = g[ut]
                 if gt == np.inf:
                     # first visit: remember the cell for the reset
                     touched[n_touched] = t
@@ -757,6 +843,10 @@ def search(passable, risk, sx, sy, gx, gy, kg, kh, ke, risk_mode, algo, trace,
                     cand = s
                     new_g = g1
                     try_path2 = (algo == BASIC_THETA and ps != s) or (algo == PHI_STAR and s != start)
+                if try_path2 and algo == PHI_STAR:
+                    # Phi*: path 2 only within the angle range. Tested first: outside it t can
+                    # only take path 1, whose test (g1 < g(t)) needs no g2.
+                    try_path2 = _in_range(lw, lx, ly, uw, ux, uy, rx2, ry2, 2 * (nx - psx), 2 * (ny - psy))
                 if try_path2:
                     g2 = gps + _edge_cost(risk, risk_mode, psx, psy, nx, ny, kg, ke)
                     if g2 >= gt and g1 >= gt:
@@ -766,11 +856,6 @@ def search(passable, risk, sx, sy, gx, gy, kg, kh, ke, risk_mode, algo, trace,
                         # right only under the triangle inequality; integrated risk breaks
                         # it (a shortcut over risky cells), so keep the cheaper path.
                         try_path2 = False
-                    elif algo == PHI_STAR:
-                        th = ang[k]
-                        if th != th:  # not computed by UpdateBounds
-                            th = _angle_key(2 * psx, 2 * psy, 2 * (sxx - psx), 2 * (syy - psy), 2 * nx, 2 * ny)
-                        try_path2 = lbk <= th and th <= ubk
                 if try_path2:
                     los_checks += 1
                     ok = los_kernel(passable, psx, psy, nx, ny)
@@ -783,9 +868,9 @@ def search(passable, risk, sx, sy, gx, gy, kg, kh, ke, risk_mode, algo, trace,
                     elif algo == PHI_STAR:
                         guard_rejects += 1
                 if new_g < gt:
-                    g[t] = new_g
-                    parent[t] = cand
-                    i = pos[t]
+                    g[ut] = new_g
+                    parent[ut] = cand
+                    i = pos[ut]
                     if i < 0:  # not open: first visit (an unvisited cell's g is inf), H is fixed per cell
                         ht = math.sqrt(float((gx - nx) ** 2 + (gy - ny) ** 2))
                         i = n_heap
