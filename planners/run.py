@@ -22,7 +22,7 @@ from .smoothing import smooth
 from .pathwork import PathWork
 from .validate import ExactValidator, Verdict
 
-__all__ = ["ApproachRecord", "Run", "make_run", "warm_approaches", "unplannable_run", "package_versions", "run_id_for", "VERDICT_KEYS"]
+__all__ = ["ApproachRecord", "Run", "make_run", "warm_approaches", "warm_steps", "unplannable_run", "package_versions", "run_id_for", "VERDICT_KEYS"]
 
 #: The four verdicts kept per approach, in this order: (validator, safety).
 VERDICT_KEYS = (("rounding", True), ("rounding", False), ("exact", True), ("exact", False))
@@ -175,20 +175,64 @@ def _approach(work: PathWork, path: np.ndarray, name: str, driver: str | None,
     return ApproachRecord(traj, metrics, verdicts)
 
 
+def _warm_work() -> tuple[Environment, np.ndarray, PathWork]:
+    """The tiny open map, path and :class:`PathWork` the warm-ups run on (argument types of a real run's)."""
+    env = Environment(np.zeros((4, 4), dtype=np.int16), buffer=0)
+    path = np.array([[0, 0], [3, 0], [3, 3]], dtype=np.int64)
+    return env, path, PathWork(env, path, ExactValidator(env))
+
+
 def warm_approaches() -> None:
     """Compile (or load from numba's cache) every kernel that smoothing, validation and metrics call.
 
     :func:`make_run`'s own calls after the search (:func:`_approach`, every default
     approach), on a tiny open map: the arguments have the types of a real run's, so the
     code numba caches here is the code a real run loads. ``tools.compile_note`` runs this
-    in a child process while the parent compiles the search, on a first run.
+    before a first plan, once :func:`warm_steps` have been shared out between two processes.
     """
-    env = Environment(np.zeros((4, 4), dtype=np.int16), buffer=0)
-    path = np.array([[0, 0], [3, 0], [3, 3]], dtype=np.int64)
-    work = PathWork(env, path, ExactValidator(env))
+    env, path, work = _warm_work()
     timing = dict.fromkeys(("smooth_s", "rounding_s", "exact_s", "metrics_s"), 0.0)
     for name, driver in DEFAULT_SMOOTHINGS:
         _approach(work, path, name, driver, timing)
+
+
+def warm_steps() -> list[tuple[str, str, Any]]:
+    """The kernels :func:`warm_approaches` compiles, in steps: ``(module, function, step)``.
+
+    Calling ``step()`` compiles (or loads) that function and those it needs first (every
+    step needs the construction; the validators need the samples), through the calls
+    :func:`_approach` makes, on :func:`_warm_work`'s map, so the argument types are a real
+    run's. The exact validator's three largest parts are steps of their own, called with
+    the arrays ``_exact_kernel`` passes them (the same types, so the same compiled code).
+
+    The order is the one in which ``tools.compile_note``'s child takes them while its
+    parent compiles the search: the large steps first, then the small ones, so that the
+    parent, once done, takes what is left from the end in small pieces. Compile seconds
+    on the reference machine (one process, first use): construction 1.35, sampling 0.6,
+    metrics 2.2, contacts 1.2, clearance 1.45, true classes 0.3, the exact kernel's own
+    0.8, rounding 0.3.
+    """
+    from .validate import CONTACT_TOLERANCE, _clearance_kernel, _contact_kernel, _true_classes
+
+    env, path, work = _warm_work()
+
+    def traj() -> Trajectory:
+        return smooth(path, "bezier4", env=env, work=work)
+
+    def forb(safety: bool) -> np.ndarray:
+        return work.exact.forbidden(safety=safety)
+
+    return [
+        ("planners.bezier", "_construct_kernel", traj),
+        ("planners.bezier", "_sample_kernel", lambda: traj().sample()),
+        ("planners.metrics", "_metrics_kernel", lambda: work.metrics(traj())),
+        ("planners.validate", "_contact_kernel",
+         lambda: _contact_kernel(traj()._power, forb(True), forb(False), CONTACT_TOLERANCE)),
+        ("planners.validate", "_clearance_kernel", lambda: _clearance_kernel(traj()._power, forb(True))),
+        ("planners.validate", "_true_classes", lambda: _true_classes(traj().sample(), env.classes)),
+        ("planners.validate", "_exact_kernel", lambda: work.exact_verdicts(traj())),
+        ("planners.validate", "_rounding_classes", lambda: work.rounding(traj())),
+    ]
 
 
 def unplannable_run(env: Environment, *, algorithm: str, weights, risk: str, run_id: str,

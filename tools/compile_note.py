@@ -8,24 +8,39 @@ against the source file's stamp, so an edited module counts as not cached. The n
 printed *before* the work starts, only when a kernel the command calls has no cached
 code.
 
-:func:`prepare_plan_kernels` is what ``uavplan plan`` calls before it plans: on a first
-run it starts a child process that compiles the
-smoothing, validation and metrics kernels (:data:`APPROACH_KERNELS`, through
-:func:`planners.run.warm_approaches`) and writes them to numba's cache — while this
-process compiles the search, then waits for the child, so the run that follows loads
-everything from the cache. numba writes each cache file to a temporary name and renames
-it into place, so a reader sees a whole file or none; were the child to fail, the parent
-compiles what is missing itself, as it would have anyway. Only with a CPU to spare
-(:func:`_spare_cpu`): on a busy machine one process compiles everything.
+:func:`prepare_plan_kernels` is what ``uavplan plan`` calls before it plans. On a first run
+it shares the compilation out between this process and a child, both working through
+the same list: the search, then the smoothing, validation and metrics kernels
+(:data:`APPROACH_KERNELS`, one step each from :func:`planners.run.warm_steps`). The child
+takes those steps in the order a run needs them, this process compiles the search and
+then takes steps from the end of the child's list. Neither compiles what the other is
+compiling: while a process compiles a kernel or helper of ``planners`` it holds an
+exclusive ``flock`` on that function's lock file in a directory of this run
+(:func:`_compile_locks`); the other skips a step whose kernel is locked, and waits for a
+helper it needs, then loads it from the cache. numba writes each cache file to a temporary
+name and renames it into place, so a reader sees a whole file or none; the lock is
+released when its holder ends, however it ends, so were the child to fail, this process
+compiles what is missing itself, as it would have anyway. Last, this process runs
+:func:`planners.run.warm_approaches` (loads now, or a wait for the child's last kernel) and
+``meanwhile`` first (``plan`` imports the recording modules there). Only with a CPU to
+spare (:func:`_spare_cpu`): on a busy machine one process compiles everything.
 """
 
 from __future__ import annotations
 
 import importlib
 import os
+import shutil
 import subprocess
 import sys
+import tempfile
+from contextlib import contextmanager
 from pathlib import Path
+
+try:
+    import fcntl
+except ImportError:  # not POSIX: no locks, so no child (one process compiles everything)
+    fcntl = None  # type: ignore[assignment]
 
 __all__ = ["PLAN_KERNELS", "APPROACH_KERNELS", "uncached_kernels", "note_first_compilation", "prepare_plan_kernels"]
 
@@ -77,21 +92,106 @@ def note_first_compilation(kernels=PLAN_KERNELS, stream=None) -> bool:
     return True
 
 
-def _start_child() -> subprocess.Popen | None:
+def _start_child(locks: str, prelude: str = "") -> subprocess.Popen | None:
     """A child process that compiles :data:`APPROACH_KERNELS` into numba's cache (None: not started).
 
-    It imports ``planners`` from where this process did (not from the working directory),
-    so both compile the same source files and share their cache entries.
+    It imports ``planners`` (and this module) from where this process did, not from the
+    working directory, so both compile the same source files and share their cache entries;
+    ``locks`` is the directory of :func:`_compile_locks`. ``prelude``: Python the child runs
+    first (the tests watch or break the child with it).
     """
     import planners
 
-    root = str(Path(planners.__file__).resolve().parent.parent)
-    code = f"import sys; sys.path.insert(0, {root!r}); from planners.run import warm_approaches; warm_approaches()"
+    roots = list(dict.fromkeys(str(Path(m.__file__).resolve().parent.parent) for m in (planners, sys.modules[__name__])))
+    code = (f"import sys; sys.path[:0] = {roots!r}\n{prelude}\n"
+            f"from tools.compile_note import _child; _child({locks!r})")
     try:
         return subprocess.Popen([sys.executable, "-c", code], stdin=subprocess.DEVNULL,
                                 stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     except OSError:  # no process to spare: this process compiles everything, as before
         return None
+
+
+def _child(locks: str) -> None:
+    """The child's work: the approach steps in the order a run needs them, but those this process's parent holds."""
+    from planners.run import warm_steps
+
+    steps = warm_steps()
+    with _compile_locks(locks):
+        _take_steps(steps, locks)
+
+
+def _lock_path(locks: str, module: str, name: str) -> str:
+    return os.path.join(locks, f"{module}.{name}.lock")
+
+
+@contextmanager
+def _compile_locks(locks: str):
+    """While inside, every ``planners`` numba function compiles under an exclusive ``flock`` of its lock file.
+
+    numba compiles a helper when it types the first call to it and writes it to the
+    cache, then loads it from there in any later process; :meth:`Dispatcher.compile` is
+    where it does both, so the lock is held around it: a second process that needs the
+    function meanwhile waits, then finds it in the cache. Per function, not per signature,
+    so that two processes never write one cache index at once. A lock is released when its
+    file is closed, or when its holder dies. The ``planners`` modules must be imported
+    before (only those loaded are guarded).
+    """
+    from numba.core import sigutils
+    from numba.core.dispatcher import Dispatcher
+
+    guarded = []
+    for modname, mod in list(sys.modules.items()):
+        if modname != "planners" and not modname.startswith("planners."):
+            continue
+        for obj in list(vars(mod).values()):
+            if isinstance(obj, Dispatcher) and obj.py_func.__module__ == modname and "compile" not in vars(obj):
+                obj.compile = _locked_compile(obj, _lock_path(locks, modname, obj.py_func.__qualname__), sigutils)
+                guarded.append(obj)
+    try:
+        yield
+    finally:
+        for obj in guarded:
+            del obj.compile
+
+
+def _locked_compile(dispatcher, path: str, sigutils):
+    compile_ = dispatcher.compile  # the bound method
+
+    def compile(sig):
+        args, _ = sigutils.normalize_signature(sig)
+        if tuple(args) in dispatcher.overloads:  # compiled or loaded here already
+            return compile_(sig)
+        fd = os.open(path, os.O_CREAT | os.O_RDWR, 0o600)
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX)
+            return compile_(sig)  # loads the other process's work from the cache, or compiles and saves
+        finally:
+            os.close(fd)  # releases the lock
+
+    return compile
+
+
+def _locked_elsewhere(path: str) -> bool:
+    """Whether another process holds the lock at ``path`` now (compiling that kernel)."""
+    fd = os.open(path, os.O_CREAT | os.O_RDWR, 0o600)
+    try:
+        fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+    except BlockingIOError:
+        return True
+    finally:
+        os.close(fd)
+    return False
+
+
+def _take_steps(steps, locks: str) -> None:
+    """Run each ``(module, kernel, step)`` whose kernel is neither in this process nor being compiled elsewhere."""
+    for module, name, step in steps:
+        if getattr(importlib.import_module(module), name).signatures:
+            continue
+        if _locked_elsewhere(_lock_path(locks, module, name)):
+            continue
+        step()
 
 
 def _cpu_times() -> tuple[float, float] | None:
@@ -145,24 +245,41 @@ def _spare_cpu() -> bool:
     return min(idle, cpus) - 1 > 0.25
 
 
-def prepare_plan_kernels(stream=None) -> bool:
+def prepare_plan_kernels(stream=None, meanwhile=None) -> bool:
     """Load the kernels a plan calls, or on a first run compile them (note on stderr, two processes).
 
-    Returns whether a child process compiled the approach kernels. Whatever it leaves
-    uncompiled, the plan compiles on its first call, as without it.
+    Returns whether a child process shared the compilation and ended well. Whatever it
+    leaves uncompiled, this process compiles, as without it. ``meanwhile`` (a callable, or
+    None) is other work of the command's that this process does meanwhile, on a first
+    run with a child only (first, while the child starts).
     """
     from planners.search import warmup
 
     note_first_compilation(stream=stream)
-    child = _start_child() if uncached_kernels(APPROACH_KERNELS) and _spare_cpu() else None
-    if child is None:
+    if fcntl is None or not uncached_kernels(APPROACH_KERNELS) or not _spare_cpu():
         warmup()
         return False
+    from planners.run import warm_approaches, warm_steps
+
+    steps = warm_steps()  # imports every planners module a plan compiles, for _compile_locks
+    locks = tempfile.mkdtemp(prefix="uavplan-compile-")
     try:
-        warmup()  # the search kernel, compiled (or loaded) here meanwhile
-        child.wait()
-    except BaseException:  # interrupted or failed: do not leave it compiling behind us
-        child.kill()
-        child.wait()
-        raise
+        child = _start_child(locks)
+        if child is None:
+            warmup()
+            return False
+        try:
+            with _compile_locks(locks):
+                if meanwhile is not None:  # while the child starts; the steps balance it out
+                    meanwhile()
+                warmup()  # the search kernel
+                _take_steps(steps[::-1], locks)  # from the end of the child's list
+                warm_approaches()  # the child's kernels: loads, or waits for the one it is compiling
+            child.wait()
+        except BaseException:  # interrupted or failed: do not leave it compiling behind us
+            child.kill()
+            child.wait()
+            raise
+    finally:
+        shutil.rmtree(locks, ignore_errors=True)
     return child.returncode == 0

@@ -69,7 +69,11 @@ class Compiled(event.Listener):  # every compilation numba starts (a cache load 
 
 
 note._spare_cpu = lambda: True  # whatever else the machine is doing meanwhile
+start_child = note._start_child
+note._start_child = lambda locks: start_child(locks, prelude=WATCH.replace("LOG", repr(CHILD_LOG)))
+exec(WATCH.replace("LOG", repr(PARENT_LOG)))  # the same listener here (its log written at exit: read below)
 out = {"child_ok": note.prepare_plan_kernels()}
+out["compiled_by_the_parent"] = list(_compiled)
 env = Environment.random(50, 7, keep_clear=((5, 5), (45, 45)))
 with event.install_listener("numba:compile", Compiled()):
     make_run(env, (5, 5), (45, 45))  # what `uavplan plan` does next
@@ -94,17 +98,57 @@ print(json.dumps(out))
 """
 
 
-def test_a_first_plan_compiles_each_kernel_once_the_approach_kernels_in_the_child(tmp_path):
-    # On an empty cache, prepare_plan_kernels has a child process compile the smoothing,
-    # validation and metrics kernels: the run that follows must load every one of them
-    # from numba's cache (a miss means the child compiled other argument types, or nothing).
+#: Records every function numba compiles in this process, with its argument types (``_compiled``),
+#: written as JSON to LOG at exit.
+WATCH = """
+import atexit, json
+from numba.core import event as _event
+_compiled = []
+class _Watch(_event.Listener):
+    def on_start(self, ev):
+        f = ev.data["dispatcher"].py_func
+        _compiled.append(f.__module__ + "." + f.__qualname__ + str(tuple(ev.data["args"])))
+    def on_end(self, ev):
+        pass
+_event.register("numba:compile", _Watch())
+atexit.register(lambda: open(LOG, "w").write(json.dumps(_compiled)))
+"""
+
+
+def _first_run(tmp_path, code: str = FIRST_RUN) -> tuple[dict, list[str]]:
+    """FIRST_RUN on an empty cache: its JSON, and what its compile child compiled."""
+    child_log = tmp_path / "child.json"
+    head = f"CHILD_LOG = {str(child_log)!r}; PARENT_LOG = {str(tmp_path / 'parent.json')!r}; WATCH = {WATCH!r}\n"
+    out = json.loads(_stdout(head + code, str(tmp_path / "cache")).splitlines()[-1])
+    return out, json.loads(child_log.read_text()) if child_log.exists() else []
+
+
+def test_a_first_plan_compiles_each_kernel_once_shared_by_two_processes(tmp_path):
+    # On an empty cache, prepare_plan_kernels shares the compilation out between this
+    # process (the search, then steps from the end of the list) and a child (the
+    # smoothing, validation and metrics steps from the front): no function of planners is
+    # compiled by both, both do some of the approach kernels' work, and the run that
+    # follows compiles nothing (a compilation there means that a step compiled other
+    # argument types than a run's, or that a kernel was left out).
     # Then every planner, traced or not, and Incremental Phi*: numba's cache index of each
     # kernel and helper — written by whichever process compiled it — holds one signature
     # (a literal or an int32 argument would add a second, compiled again on a first run).
-    out = json.loads(_stdout(FIRST_RUN, str(tmp_path)).splitlines()[-1])
+    from tools.compile_note import APPROACH_KERNELS
+
+    out, child = _first_run(tmp_path)
+    parent = out["compiled_by_the_parent"]
     assert out["child_ok"] is True
     assert out["compiled_by_the_run"] == []
-    assert out["approach"] and all(hits >= 1 and misses == 0 for hits, misses in out["approach"].values()), out["approach"]
+    ours = lambda names: [n for n in names if n.startswith("planners.")]  # noqa: E731 - numba's own overloads are per process
+    assert len(set(ours(parent))) == len(ours(parent)) and len(set(ours(child))) == len(ours(child))
+    assert not set(ours(parent)) & set(ours(child)), set(ours(parent)) & set(ours(child))
+    name = lambda names: {n.split("(")[0] for n in names}  # noqa: E731
+    assert "planners.search_kernel.search" in name(parent) and "planners.bezier._construct_kernel" in name(child)
+    approach = {f"{m}.{n}" for m, n in APPROACH_KERNELS}
+    assert approach <= name(parent) | name(child) and approach & name(child)
+    # each approach kernel: loaded by the run (a hit) or compiled here during prepare, never compiled by the run
+    assert out["approach"] and all(hits + misses >= 1 for hits, misses in out["approach"].values()), out["approach"]
+    assert {k for k, (hits, misses) in out["approach"].items() if misses} == approach & name(parent)
     compiled = {k: n for k, n in out["entries"].items() if n}
     assert {"planners.search_kernel.search", "planners.search_kernel._emit", "planners.validate._push",
             "planners.line_of_sight._walk", "planners.incremental_phi_star._relax"} <= set(compiled)
