@@ -70,7 +70,7 @@ class Compiled(event.Listener):  # every compilation numba starts (a cache load 
 
 note._spare_cpu = lambda: True  # whatever else the machine is doing meanwhile
 start_child = note._start_child
-note._start_child = lambda locks: start_child(locks, prelude=WATCH.replace("LOG", repr(CHILD_LOG)))
+note._start_child = lambda locks: start_child(locks, prelude=WATCH.replace("LOG", repr(CHILD_LOG)) + CHILD_EXTRA)
 exec(WATCH.replace("LOG", repr(PARENT_LOG)))  # the same listener here (its log written at exit: read below)
 out = {"child_ok": note.prepare_plan_kernels()}
 out["compiled_by_the_parent"] = list(_compiled)
@@ -115,11 +115,12 @@ atexit.register(lambda: open(LOG, "w").write(json.dumps(_compiled)))
 """
 
 
-def _first_run(tmp_path, code: str = FIRST_RUN) -> tuple[dict, list[str]]:
-    """FIRST_RUN on an empty cache: its JSON, and what its compile child compiled."""
+def _first_run(tmp_path, child_extra: str = "") -> tuple[dict, list[str]]:
+    """FIRST_RUN on an empty cache (its child runs ``child_extra`` first): its JSON, and what the child compiled."""
     child_log = tmp_path / "child.json"
-    head = f"CHILD_LOG = {str(child_log)!r}; PARENT_LOG = {str(tmp_path / 'parent.json')!r}; WATCH = {WATCH!r}\n"
-    out = json.loads(_stdout(head + code, str(tmp_path / "cache")).splitlines()[-1])
+    head = (f"CHILD_LOG = {str(child_log)!r}; PARENT_LOG = {str(tmp_path / 'parent.json')!r}; WATCH = {WATCH!r}; "
+            f"CHILD_EXTRA = {child_extra!r}\n")
+    out = json.loads(_stdout(head + FIRST_RUN, str(tmp_path / "cache")).splitlines()[-1])
     return out, json.loads(child_log.read_text()) if child_log.exists() else []
 
 
@@ -149,6 +150,10 @@ def test_a_first_plan_compiles_each_kernel_once_shared_by_two_processes(tmp_path
     # each approach kernel: loaded by the run (a hit) or compiled here during prepare, never compiled by the run
     assert out["approach"] and all(hits + misses >= 1 for hits, misses in out["approach"].values()), out["approach"]
     assert {k for k, (hits, misses) in out["approach"].items() if misses} == approach & name(parent)
+    _one_signature_each(out)
+
+
+def _one_signature_each(out: dict) -> None:
     compiled = {k: n for k, n in out["entries"].items() if n}
     assert {"planners.search_kernel.search", "planners.search_kernel._emit", "planners.validate._push",
             "planners.line_of_sight._walk", "planners.incremental_phi_star._relax"} <= set(compiled)
@@ -156,6 +161,80 @@ def test_a_first_plan_compiles_each_kernel_once_shared_by_two_processes(tmp_path
     # the heap helpers for the hot loop's int32 index beside an int64 (or literal 0) one
     pairs = {"planners.line_of_sight._walk", "planners.search_kernel._sift_up", "planners.search_kernel._sift_down"}
     assert compiled == {k: 2 if k in pairs else 1 for k in compiled}
+
+
+#: The child ends itself (exit status 9, no clean-up) when it starts compiling the sampling
+#: kernel: inside the lock of that kernel, after writing the construction to the cache.
+DIE_COMPILING = """
+import os
+class _Die(_event.Listener):
+    def on_start(self, ev):
+        if ev.data["dispatcher"].py_func.__qualname__ == "_sample_kernel":
+            os._exit(9)
+    def on_end(self, ev):
+        pass
+_event.register("numba:compile", _Die())
+"""
+
+
+def test_a_child_that_dies_compiling_still_leaves_a_correct_first_run(tmp_path):
+    # The child dies holding a kernel's lock: this process must not wait for it forever,
+    # must compile what it left (the locks of a dead process are released), and the run
+    # must find every kernel, once each, in the cache.
+    from tools.compile_note import APPROACH_KERNELS
+
+    out, child = _first_run(tmp_path, DIE_COMPILING)
+    assert out["child_ok"] is False
+    assert out["compiled_by_the_run"] == []
+    parent = {n.split("(")[0] for n in out["compiled_by_the_parent"]}
+    left = {f"{m}.{n}" for m, n in APPROACH_KERNELS} - {"planners.bezier._construct_kernel"}
+    assert left <= parent  # what the child never finished, this process compiled
+    assert "planners.bezier._construct_kernel" not in parent  # the child's, loaded from the cache
+    _one_signature_each(out)
+
+
+LOCKS = """
+import json, os, sys, threading, time, types, fcntl
+import tools.compile_note as note
+import planners.validate as v
+
+locks = sys.argv[1]
+path = note._lock_path(locks, "planners.validate", "_box_dist")
+out = {"locked_before": note._locked_elsewhere(path)}
+held = os.open(path, os.O_CREAT | os.O_RDWR)  # another holder (flock: per open file, so in-process too)
+fcntl.flock(held, fcntl.LOCK_EX)
+out["held"] = note._locked_elsewhere(path)
+ran = []
+sys.modules["fake_kernels"] = types.SimpleNamespace(done=types.SimpleNamespace(signatures=["x"]),
+                                                    locked=types.SimpleNamespace(signatures=[]),
+                                                    other=types.SimpleNamespace(signatures=[]))
+other = os.open(note._lock_path(locks, "fake_kernels", "locked"), os.O_CREAT | os.O_RDWR)
+fcntl.flock(other, fcntl.LOCK_EX)
+note._take_steps([("fake_kernels", n, lambda n=n: ran.append(n)) for n in ("done", "locked", "other")], locks)
+out["ran"] = ran  # the compiled kernel and the locked one skipped
+with note._compile_locks(locks):
+    out["guarded"] = "compile" in vars(v._box_dist)
+    t = threading.Thread(target=v._box_dist, args=(0.5, 0.5, 1, 1))
+    t.start()
+    time.sleep(1.0)
+    out["waited"] = t.is_alive() and not v._box_dist.signatures
+    os.close(held)  # released: it compiles now
+    t.join(120)
+    out["compiled_after"] = len(v._box_dist.signatures)
+out["restored"] = "compile" not in vars(v._box_dist)
+print(json.dumps(out))
+"""
+
+
+def test_a_locked_function_is_skipped_as_a_step_and_waited_for_as_a_callee(tmp_path):
+    # _compile_locks: numba's compile of a planners function waits while another holder has
+    # its lock, then goes on; a step whose kernel is locked (or compiled here) is skipped.
+    env = {**os.environ, "PYTHONPATH": str(ROOT), "NUMBA_CACHE_DIR": str(tmp_path / "cache")}
+    p = subprocess.run([sys.executable, "-c", LOCKS, str(tmp_path)], capture_output=True, text=True, env=env,
+                       timeout=300)
+    assert p.returncode == 0, p.stderr
+    assert json.loads(p.stdout.splitlines()[-1]) == {"locked_before": False, "held": True, "ran": ["other"], "guarded": True,
+                                                     "waited": True, "compiled_after": 1, "restored": True}
 
 
 def test_a_child_only_with_a_cpu_to_spare(monkeypatch):
