@@ -9,21 +9,20 @@ printed *before* the work starts, only when a kernel the command calls has no ca
 code.
 
 :func:`prepare_plan_kernels` is what ``uavplan plan`` calls before it plans. On a first run
-it shares the compilation out between this process and a child, both working through
-the same list: the search, then the smoothing, validation and metrics kernels
-(:data:`APPROACH_KERNELS`, one step each from :func:`planners.run.warm_steps`). The child
-takes those steps in the order a run needs them, this process compiles the search and
-then takes steps from the end of the child's list. Neither compiles what the other is
-compiling: while a process compiles a kernel or helper of ``planners`` it holds an
-exclusive ``flock`` on that function's lock file in a directory of this run
-(:func:`_compile_locks`); the other skips a step whose kernel is locked, and waits for a
-helper it needs, then loads it from the cache. numba writes each cache file to a temporary
-name and renames it into place, so a reader sees a whole file or none; the lock is
-released when its holder ends, however it ends, so were the child to fail, this process
-compiles what is missing itself, as it would have anyway. Last, this process runs
-:func:`planners.run.warm_approaches` (loads now, or a wait for the child's last kernel) and
-``meanwhile`` first (``plan`` imports the recording modules there). Only with a CPU to
-spare (:func:`_spare_cpu`): on a busy machine one process compiles everything.
+it shares the compilation out between this process and a child, step by step: the search
+(this process's), then the smoothing, validation and metrics kernels
+(:data:`APPROACH_KERNELS`, in the steps of :func:`planners.run.warm_steps`). The child
+takes the steps from the front of that list; this process, once the search is compiled,
+from the end. Neither compiles what the other is compiling: while a process compiles a
+kernel or helper of ``planners`` it holds an exclusive ``flock`` on that function's lock
+file in a directory of this run (:func:`_compile_locks`); the other skips a step whose
+kernel is locked, and waits for a helper it needs, then loads it from the cache. numba
+writes each cache file to a temporary name and renames it into place, so a reader sees a
+whole file or none; a lock is released when its holder ends, however it ends, so were the
+child to fail, this process compiles what is missing itself, as it would have anyway.
+Last, this process runs :func:`planners.run.warm_approaches` (loads now, or a wait for the
+child's last step), so the run's own timings hold no compilation. Only with a CPU to spare
+(:func:`_spare_cpu`): on a busy machine one process compiles everything.
 """
 
 from __future__ import annotations
