@@ -112,7 +112,7 @@ def _start_child(locks: str, prelude: str = "") -> subprocess.Popen | None:
 
 
 def _child(locks: str) -> None:
-    """The child's work: the approach steps in the order a run needs them, but those this process's parent holds."""
+    """The child's work: the steps of :func:`planners.run.warm_steps` in their order, but those its parent holds."""
     from planners.run import warm_steps
 
     steps = warm_steps()
@@ -183,14 +183,22 @@ def _locked_elsewhere(path: str) -> bool:
     return False
 
 
-def _take_steps(steps, locks: str) -> None:
-    """Run each ``(module, kernel, step)`` whose kernel is neither in this process nor being compiled elsewhere."""
+def _take_steps(steps, locks: str, *, tolerant: bool = False) -> None:
+    """Run each ``(module, kernel, step)`` whose kernel is neither in this process nor being compiled elsewhere.
+
+    ``tolerant`` (the parent): a step that fails is left, for the run to compile what it
+    needs and report its own error; the child fails instead (the parent then does its steps).
+    """
     for module, name, step in steps:
         if getattr(importlib.import_module(module), name).signatures:
             continue
         if _locked_elsewhere(_lock_path(locks, module, name)):
             continue
-        step()
+        try:
+            step()
+        except Exception:
+            if not tolerant:
+                raise
 
 
 def _cpu_times() -> tuple[float, float] | None:
@@ -272,7 +280,7 @@ def prepare_plan_kernels(stream=None, meanwhile=None) -> bool:
                 if meanwhile is not None:  # while the child starts; the steps balance it out
                     meanwhile()
                 warmup()  # the search kernel
-                _take_steps(steps[::-1], locks)  # from the end of the child's list
+                _take_steps(steps[::-1], locks, tolerant=True)  # from the end of the child's list
                 warm_approaches()  # the child's kernels: loads, or waits for the one it is compiling
             child.wait()
         except BaseException:  # interrupted or failed: do not leave it compiling behind us

@@ -212,6 +212,14 @@ other = os.open(note._lock_path(locks, "fake_kernels", "locked"), os.O_CREAT | o
 fcntl.flock(other, fcntl.LOCK_EX)
 note._take_steps([("fake_kernels", n, lambda n=n: ran.append(n)) for n in ("done", "locked", "other")], locks)
 out["ran"] = ran  # the compiled kernel and the locked one skipped
+def fails():
+    raise ValueError("a broken step")
+note._take_steps([("fake_kernels", "other", fails)], locks, tolerant=True)  # the parent goes on
+try:
+    note._take_steps([("fake_kernels", "other", fails)], locks)
+    out["child_fails"] = False
+except ValueError:
+    out["child_fails"] = True
 with note._compile_locks(locks):
     out["guarded"] = "compile" in vars(v._box_dist)
     t = threading.Thread(target=v._box_dist, args=(0.5, 0.5, 1, 1))
@@ -234,7 +242,8 @@ def test_a_locked_function_is_skipped_as_a_step_and_waited_for_as_a_callee(tmp_p
                        timeout=300)
     assert p.returncode == 0, p.stderr
     assert json.loads(p.stdout.splitlines()[-1]) == {"locked_before": False, "held": True, "ran": ["other"], "guarded": True,
-                                                     "waited": True, "compiled_after": 1, "restored": True}
+                                                     "waited": True, "compiled_after": 1, "restored": True,
+                                                     "child_fails": True}
 
 
 def test_a_child_only_with_a_cpu_to_spare(monkeypatch):
