@@ -220,15 +220,31 @@ try:
     out["child_fails"] = False
 except ValueError:
     out["child_fails"] = True
+from numba.core import event
+released, starts = [False], []  # whether the lock was released when numba started compiling _box_dist
+
+
+class Watch(event.Listener):
+    def on_start(self, ev):
+        if ev.data["dispatcher"].py_func.__name__ == "_box_dist":
+            starts.append(released[0])
+
+    def on_end(self, ev):
+        pass
+
+
+event.register("numba:compile", Watch())
+import numba
+numba.njit(lambda x: x + 1)(1)  # numba's first-compile set-up done: a compile now starts at once
 with note._compile_locks(locks):
     out["guarded"] = "compile" in vars(v._box_dist)
     t = threading.Thread(target=v._box_dist, args=(0.5, 0.5, 1, 1))
     t.start()
     time.sleep(1.0)
-    out["waited"] = t.is_alive() and not v._box_dist.signatures
+    released[0] = True
     os.close(held)  # released: it compiles now
     t.join(120)
-    out["compiled_after"] = len(v._box_dist.signatures)
+    out["compiled_after_release"] = starts == [True] and len(v._box_dist.signatures) == 1
 out["restored"] = "compile" not in vars(v._box_dist)
 print(json.dumps(out))
 """
@@ -242,7 +258,7 @@ def test_a_locked_function_is_skipped_as_a_step_and_waited_for_as_a_callee(tmp_p
                        timeout=300)
     assert p.returncode == 0, p.stderr
     assert json.loads(p.stdout.splitlines()[-1]) == {"locked_before": False, "held": True, "ran": ["other"], "guarded": True,
-                                                     "waited": True, "compiled_after": 1, "restored": True,
+                                                     "compiled_after_release": True, "restored": True,
                                                      "child_fails": True}
 
 
