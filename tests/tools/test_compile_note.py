@@ -69,7 +69,11 @@ class Compiled(event.Listener):  # every compilation numba starts (a cache load 
 
 
 note._spare_cpu = lambda: True  # whatever else the machine is doing meanwhile
+start_child = note._start_child
+note._start_child = lambda locks: start_child(locks, prelude=WATCH.replace("LOG", repr(CHILD_LOG)) + CHILD_EXTRA)
+exec(WATCH.replace("LOG", repr(PARENT_LOG)))  # the same listener here (its log written at exit: read below)
 out = {"child_ok": note.prepare_plan_kernels()}
+out["compiled_by_the_parent"] = list(_compiled)
 env = Environment.random(50, 7, keep_clear=((5, 5), (45, 45)))
 with event.install_listener("numba:compile", Compiled()):
     make_run(env, (5, 5), (45, 45))  # what `uavplan plan` does next
@@ -94,17 +98,62 @@ print(json.dumps(out))
 """
 
 
-def test_a_first_plan_compiles_each_kernel_once_the_approach_kernels_in_the_child(tmp_path):
-    # On an empty cache, prepare_plan_kernels has a child process compile the smoothing,
-    # validation and metrics kernels: the run that follows must load every one of them
-    # from numba's cache (a miss means the child compiled other argument types, or nothing).
+#: Records every function numba compiles in this process, with its argument types (``_compiled``),
+#: written as JSON to LOG at exit.
+WATCH = """
+import atexit, json
+from numba.core import event as _event
+_compiled = []
+class _Watch(_event.Listener):
+    def on_start(self, ev):
+        f = ev.data["dispatcher"].py_func
+        _compiled.append(f.__module__ + "." + f.__qualname__ + str(tuple(ev.data["args"])))
+    def on_end(self, ev):
+        pass
+_event.register("numba:compile", _Watch())
+atexit.register(lambda: open(LOG, "w").write(json.dumps(_compiled)))
+"""
+
+
+def _first_run(tmp_path, child_extra: str = "") -> tuple[dict, list[str]]:
+    """FIRST_RUN on an empty cache (its child runs ``child_extra`` first): its JSON, and what the child compiled."""
+    child_log = tmp_path / "child.json"
+    head = (f"CHILD_LOG = {str(child_log)!r}; PARENT_LOG = {str(tmp_path / 'parent.json')!r}; WATCH = {WATCH!r}; "
+            f"CHILD_EXTRA = {child_extra!r}\n")
+    out = json.loads(_stdout(head + FIRST_RUN, str(tmp_path / "cache")).splitlines()[-1])
+    return out, json.loads(child_log.read_text()) if child_log.exists() else []
+
+
+def test_a_first_plan_compiles_each_kernel_once_shared_by_two_processes(tmp_path):
+    # On an empty cache, prepare_plan_kernels shares the compilation out between this
+    # process (the search, then steps from the end of the list) and a child (the
+    # smoothing, validation and metrics steps from the front): no function of planners is
+    # compiled by both, both do some of the approach kernels' work, and the run that
+    # follows compiles nothing (a compilation there means that a step compiled other
+    # argument types than a run's, or that a kernel was left out).
     # Then every planner, traced or not, and Incremental Phi*: numba's cache index of each
     # kernel and helper — written by whichever process compiled it — holds one signature
     # (a literal or an int32 argument would add a second, compiled again on a first run).
-    out = json.loads(_stdout(FIRST_RUN, str(tmp_path)).splitlines()[-1])
+    from tools.compile_note import APPROACH_KERNELS
+
+    out, child = _first_run(tmp_path)
+    parent = out["compiled_by_the_parent"]
     assert out["child_ok"] is True
     assert out["compiled_by_the_run"] == []
-    assert out["approach"] and all(hits >= 1 and misses == 0 for hits, misses in out["approach"].values()), out["approach"]
+    ours = lambda names: [n for n in names if n.startswith("planners.")]  # noqa: E731 - numba's own overloads are per process
+    assert len(set(ours(parent))) == len(ours(parent)) and len(set(ours(child))) == len(ours(child))
+    assert not set(ours(parent)) & set(ours(child)), set(ours(parent)) & set(ours(child))
+    name = lambda names: {n.split("(")[0] for n in names}  # noqa: E731
+    assert "planners.search_kernel.search" in name(parent) and "planners.bezier._construct_kernel" in name(child)
+    approach = {f"{m}.{n}" for m, n in APPROACH_KERNELS}
+    assert approach <= name(parent) | name(child) and approach & name(child)
+    # each approach kernel: loaded by the run (a hit) or compiled here during prepare, never compiled by the run
+    assert out["approach"] and all(hits + misses >= 1 for hits, misses in out["approach"].values()), out["approach"]
+    assert {k for k, (hits, misses) in out["approach"].items() if misses} == approach & name(parent)
+    _one_signature_each(out)
+
+
+def _one_signature_each(out: dict) -> None:
     compiled = {k: n for k, n in out["entries"].items() if n}
     assert {"planners.search_kernel.search", "planners.search_kernel._emit", "planners.validate._push",
             "planners.line_of_sight._walk", "planners.incremental_phi_star._relax"} <= set(compiled)
@@ -112,6 +161,105 @@ def test_a_first_plan_compiles_each_kernel_once_the_approach_kernels_in_the_chil
     # the heap helpers for the hot loop's int32 index beside an int64 (or literal 0) one
     pairs = {"planners.line_of_sight._walk", "planners.search_kernel._sift_up", "planners.search_kernel._sift_down"}
     assert compiled == {k: 2 if k in pairs else 1 for k in compiled}
+
+
+#: The child ends itself (exit status 9, no clean-up) when it starts compiling the sampling
+#: kernel: inside the lock of that kernel, after writing the construction to the cache.
+DIE_COMPILING = """
+import os
+class _Die(_event.Listener):
+    def on_start(self, ev):
+        if ev.data["dispatcher"].py_func.__qualname__ == "_sample_kernel":
+            os._exit(9)
+    def on_end(self, ev):
+        pass
+_event.register("numba:compile", _Die())
+"""
+
+
+def test_a_child_that_dies_compiling_still_leaves_a_correct_first_run(tmp_path):
+    # The child dies holding a kernel's lock: this process must not wait for it forever,
+    # must compile what it left (the locks of a dead process are released), and the run
+    # must find every kernel, once each, in the cache.
+    from tools.compile_note import APPROACH_KERNELS
+
+    out, child = _first_run(tmp_path, DIE_COMPILING)
+    assert out["child_ok"] is False
+    assert out["compiled_by_the_run"] == []
+    parent = {n.split("(")[0] for n in out["compiled_by_the_parent"]}
+    left = {f"{m}.{n}" for m, n in APPROACH_KERNELS} - {"planners.bezier._construct_kernel"}
+    assert left <= parent  # what the child never finished, this process compiled
+    assert "planners.bezier._construct_kernel" not in parent  # the child's, loaded from the cache
+    _one_signature_each(out)
+
+
+LOCKS = """
+import json, os, sys, threading, time, types, fcntl
+import tools.compile_note as note
+import planners.validate as v
+
+locks = sys.argv[1]
+path = note._lock_path(locks, "planners.validate", "_box_dist")
+out = {"locked_before": note._locked_elsewhere(path)}
+held = os.open(path, os.O_CREAT | os.O_RDWR)  # another holder (flock: per open file, so in-process too)
+fcntl.flock(held, fcntl.LOCK_EX)
+out["held"] = note._locked_elsewhere(path)
+ran = []
+sys.modules["fake_kernels"] = types.SimpleNamespace(done=types.SimpleNamespace(signatures=["x"]),
+                                                    locked=types.SimpleNamespace(signatures=[]),
+                                                    other=types.SimpleNamespace(signatures=[]))
+other = os.open(note._lock_path(locks, "fake_kernels", "locked"), os.O_CREAT | os.O_RDWR)
+fcntl.flock(other, fcntl.LOCK_EX)
+note._take_steps([("fake_kernels", n, lambda n=n: ran.append(n)) for n in ("done", "locked", "other")], locks)
+out["ran"] = ran  # the compiled kernel and the locked one skipped
+def fails():
+    raise ValueError("a broken step")
+note._take_steps([("fake_kernels", "other", fails)], locks, tolerant=True)  # the parent goes on
+try:
+    note._take_steps([("fake_kernels", "other", fails)], locks)
+    out["child_fails"] = False
+except ValueError:
+    out["child_fails"] = True
+from numba.core import event
+released, starts = [False], []  # whether the lock was released when numba started compiling _box_dist
+
+
+class Watch(event.Listener):
+    def on_start(self, ev):
+        if ev.data["dispatcher"].py_func.__name__ == "_box_dist":
+            starts.append(released[0])
+
+    def on_end(self, ev):
+        pass
+
+
+event.register("numba:compile", Watch())
+import numba
+numba.njit(lambda x: x + 1)(1)  # numba's first-compile set-up done: a compile now starts at once
+with note._compile_locks(locks):
+    out["guarded"] = "compile" in vars(v._box_dist)
+    t = threading.Thread(target=v._box_dist, args=(0.5, 0.5, 1, 1))
+    t.start()
+    time.sleep(1.0)
+    released[0] = True
+    os.close(held)  # released: it compiles now
+    t.join(120)
+    out["compiled_after_release"] = starts == [True] and len(v._box_dist.signatures) == 1
+out["restored"] = "compile" not in vars(v._box_dist)
+print(json.dumps(out))
+"""
+
+
+def test_a_locked_function_is_skipped_as_a_step_and_waited_for_as_a_callee(tmp_path):
+    # _compile_locks: numba's compile of a planners function waits while another holder has
+    # its lock, then goes on; a step whose kernel is locked (or compiled here) is skipped.
+    env = {**os.environ, "PYTHONPATH": str(ROOT), "NUMBA_CACHE_DIR": str(tmp_path / "cache")}
+    p = subprocess.run([sys.executable, "-c", LOCKS, str(tmp_path)], capture_output=True, text=True, env=env,
+                       timeout=300)
+    assert p.returncode == 0, p.stderr
+    assert json.loads(p.stdout.splitlines()[-1]) == {"locked_before": False, "held": True, "ran": ["other"], "guarded": True,
+                                                     "compiled_after_release": True, "restored": True,
+                                                     "child_fails": True}
 
 
 def test_a_child_only_with_a_cpu_to_spare(monkeypatch):
