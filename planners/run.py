@@ -203,35 +203,39 @@ def warm_steps() -> list[tuple[str, str, Any]]:
     step needs the construction; the validators need the samples), through the calls
     :func:`_approach` makes, on :func:`_warm_work`'s map, so the argument types are a real
     run's. The exact validator's three largest parts are steps of their own, called with
-    the arrays ``_exact_kernel`` passes them (the same types, so the same compiled code).
+    the arrays ``_judge_kernel`` passes them (the same types, so the same compiled code).
 
     The order is the one in which ``tools.compile_note``'s child takes them while its
     parent compiles the search: the large steps first, then the small ones, so that the
-    parent, once done, takes what is left from the end in small pieces. Compile seconds
-    on the reference machine (one process, first use): construction 1.35, sampling 0.6,
-    metrics 2.2, contacts 1.2, clearance 1.45, true classes 0.3, the exact kernel's own
-    0.8, rounding 0.3.
+    parent, once done, takes what is left from the end in small pieces. The judge kernel
+    (:func:`planners.validate._judge_kernel`: sampling, both validators' classes, contacts
+    and clearance) compiles last, once its parts are cached.
     """
-    from .validate import CONTACT_TOLERANCE, _clearance_kernel, _contact_kernel, _true_classes
+    from .bezier import _sample_kernel
+    from .validate import CONTACT_TOLERANCE, _clearance_kernel, _contact_kernel, _sample_classes
 
     env, path, work = _warm_work()
 
     def traj() -> Trajectory:
-        return smooth(path, "bezier4", env=env, work=work)
+        return _smooth(work, "bezier4", None)
 
     def forb(safety: bool) -> np.ndarray:
         return work.exact.forbidden(safety=safety)
 
+    def classes() -> Any:
+        t = traj()
+        fl, idx = _sample_kernel(t._ctrl, t._deg, t._power)  # type: ignore[attr-defined]
+        return _sample_classes(fl, t._ctrl.shape[0], idx.shape[0], env.classes)  # type: ignore[attr-defined]
+
     return [
         ("planners.bezier", "_construct_kernel", traj),
-        ("planners.bezier", "_sample_kernel", lambda: traj().sample()),
         ("planners.metrics", "_metrics_kernel", lambda: work.metrics(traj())),
+        ("planners.validate", "_clearance_kernel", lambda: _clearance_kernel(traj()._power, forb(True))),
         ("planners.validate", "_contact_kernel",
          lambda: _contact_kernel(traj()._power, forb(True), forb(False), CONTACT_TOLERANCE)),
-        ("planners.validate", "_clearance_kernel", lambda: _clearance_kernel(traj()._power, forb(True))),
-        ("planners.validate", "_true_classes", lambda: _true_classes(traj().sample(), env.classes)),
-        ("planners.validate", "_exact_kernel", lambda: work.exact_verdicts(traj())),
-        ("planners.validate", "_rounding_classes", lambda: work.rounding(traj())),
+        ("planners.bezier", "_sample_kernel", lambda: traj().sample()),
+        ("planners.validate", "_sample_classes", classes),
+        ("planners.validate", "_judge_kernel", lambda: work.rounding(traj())),
     ]
 
 
