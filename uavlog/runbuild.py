@@ -64,11 +64,12 @@ class RunBuilder:
         except Exception as exc:  # a record class refused the decoded values, or a part is missing
             raise self._fail(f"{what}: {type(exc).__name__}: {exc}") from None
 
-    def _sample_sets(self) -> dict[int, dict[str, Any]]:
-        """The run's sample sets (format 6) by number, as array objects, after checking that they are numbered
-        0, 1, ... in order, that each is an m x 2 float64 array, and that every verdict whose points refer to
-        one names a set of this run with as many points as the verdict classifies: ArchiveError otherwise,
-        never a run with wrong points."""
+    def _sample_sets(self) -> tuple[dict[int, dict[str, Any]], list[int | None]]:
+        """The run's sample sets (format 6) by number, as array objects, and the set each ``/verdict`` message's
+        points refer to (in message order; ``None``: its points are an array), after checking that the sets are
+        numbered 0, 1, ... in order, that each is an m x 2 float64 array, and that every verdict whose points
+        refer to one names a set of this run with as many points as the verdict classifies: ArchiveError
+        otherwise, never a run with wrong points."""
         sets: dict[int, dict[str, Any]] = {}
         for m in self.msgs[S.TOPIC_SAMPLES]:
             k, pts = m.get("set"), m.get("points")
@@ -78,9 +79,7 @@ class RunBuilder:
                     or len(pts["shape"]) != 2 or pts["shape"][1] != 2:
                 raise self._fail(f"/samples set {k} is not an m x 2 float64 array: {str(pts)[:80]}")
             sets[k] = pts
-        for m in self.msgs[S.TOPIC_VERDICT]:
-            self._samples_ref(m, sets)
-        return sets
+        return sets, [self._samples_ref(m, sets) for m in self.msgs[S.TOPIC_VERDICT]]
 
     def _samples_ref(self, m: dict[str, Any], sets: dict[int, dict[str, Any]]) -> int | None:
         """The sample set a verdict message's points refer to (checked, see :meth:`_sample_sets`), or ``None``
@@ -181,11 +180,10 @@ class RunBuilder:
         names = cfg["approaches"]
         trajs = {m["index"]: m for m in self.msgs[S.TOPIC_TRAJECTORY]}
         mets = {m["index"]: m for m in self.msgs[S.TOPIC_METRICS]}
-        sets = self._sample_sets()
+        sets, refs = self._sample_sets()
         samples = {k: decode_array(v) for k, v in sets.items()}
         verdicts: dict[int, dict[tuple[str, bool], Any]] = {}
-        for m in self.msgs[S.TOPIC_VERDICT]:
-            k = self._samples_ref(m, sets)
+        for m, k in zip(self.msgs[S.TOPIC_VERDICT], refs):
             v = decode(m["verdict"]) if k is None else decode_dataclass(m["verdict"], {"points": samples[k]})
             verdicts.setdefault(m["index"], {})[(m["validator"], m["safety"])] = v
         approaches = []
