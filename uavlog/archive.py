@@ -34,7 +34,7 @@ from mcap.records import Channel, Chunk, ChunkIndex, Header, Message, Metadata, 
 from mcap.writer import CompressionType, Writer
 
 from . import schema as S
-from .codec import SAMPLES_TAG, CodecError, decode, encode, encode_array, encode_dataclass, shared_values
+from .codec import SAMPLES_TAG, CodecError, IdentityMemo, decode, encode, encode_array, encode_dataclass, shared_values
 from .errors import ArchiveError, CorruptArchive, TruncatedArchive, TruncatedArchiveWarning
 from .foxglove_view import VIEW_ENCODING, is_view_topic
 from .foxglove_view import stamp as stamp_view
@@ -96,20 +96,19 @@ def _array_json(obj: Any) -> bytes | None:
 _SHARED_FIELDS = {S.TOPIC_VERDICT: "verdict", S.TOPIC_METRICS: "metrics"}
 
 
-def _dumps_message(topic: str, body: dict[str, Any], shared: dict[int, tuple[Any, bytes]]) -> bytes:
+def _dumps_message(topic: str, body: dict[str, Any], shared: IdentityMemo) -> bytes:
     """``_dumps(body)``, byte for byte, built in parts: an array field is written without a scan of its base64,
     and the shared field of a verdict or metrics message (one object for every approach with that curve, see
-    :func:`uavlog.codec.shared_values`) is written once per run (``shared``: id -> (object, its text))."""
+    :func:`uavlog.codec.shared_values`) is written once per run (``shared``: object -> its text)."""
     key = _SHARED_FIELDS.get(topic)
     parts: list[bytes] = []
     plain: dict[str, Any] = {}
     for k, v in body.items():
         raw = None
         if k == key:
-            hit = shared.get(id(v))
-            if hit is None or hit[0] is not v:
-                hit = shared[id(v)] = (v, _dumps(v))
-            raw = hit[1]
+            raw = shared.get(v)
+            if raw is None:
+                raw = shared.keep(v, _dumps(v))
         elif type(v) is dict and "data" in v:
             raw = _array_json(v)
         if raw is None:
@@ -199,20 +198,20 @@ def _run_messages(run: Any) -> list[tuple[str, int, dict[str, Any]]]:
     sr["has_trace"] = tr is not None
     out.append((S.TOPIC_SEARCH_RESULT, lay.found_step, sr))
     samples = _SampleSets(rid)
-    encoded_verdicts: dict[int, tuple[Any, dict[str, Any]]] = {}  # a verdict object shared by approaches: once
+    encoded_verdicts = IdentityMemo()  # a verdict object shared by approaches: encoded once
     for i, (rec, steps) in enumerate(zip(run.approaches, lay.approaches)):
         name = rec.trajectory.label
         verdicts = []
         for key, verdict in rec.verdicts.items():
             if not (isinstance(key, tuple) and len(key) == 2 and isinstance(key[0], str) and isinstance(key[1], bool)):
                 raise ArchiveError(f"run {rid}: verdict key {key!r} is not a (validator, safety) pair")
-            hit = encoded_verdicts.get(id(verdict))
-            if hit is None or hit[0] is not verdict:
+            enc = encoded_verdicts.get(verdict)
+            if enc is None:
                 ref = samples.ref(verdict.points, out, steps.final)  # format 6: the points once per distinct curve
-                hit = encoded_verdicts[id(verdict)] = (verdict, encode_dataclass(verdict, {"points": ref}))
+                enc = encoded_verdicts.keep(verdict, encode_dataclass(verdict, {"points": ref}))
             verdicts.append((S.TOPIC_VERDICT, steps.final, {
                 "run_id": rid, "index": i, "approach": name, "validator": key[0], "safety": key[1],
-                "verdict": hit[1]}))
+                "verdict": enc}))
         body = {"run_id": rid, "index": i, "approach": name, "driver": rec.trajectory.driver,
                 "trajectory": encode(rec.trajectory)}
         extra = _extra(rec, _APPROACH_FIELDS)
@@ -237,23 +236,22 @@ class _SampleSets:
 
     def __init__(self, run_id: str) -> None:
         self.run_id = run_id
-        self.by_id: dict[int, tuple[Any, dict[str, int]]] = {}  # id(points) -> (points, its reference): one object
+        self.by_id = IdentityMemo()  # points -> its reference: one object
         self.by_bytes: dict[tuple[str, tuple[int, ...], bytes], dict[str, int]] = {}  # equal arrays of other objects
 
     def ref(self, points: Any, out: list, step: int) -> dict[str, int]:
         """The reference to ``points`` (a Verdict's m x 2 float64 array), appending its ``/samples`` message to
         ``out`` (at ``step``) when the run has no equal set yet."""
-        hit = self.by_id.get(id(points))
-        if hit is not None and hit[0] is points:
-            return hit[1]
+        hit = self.by_id.get(points)
+        if hit is not None:
+            return hit
         key = (points.dtype.str, points.shape, points.tobytes())
         ref = self.by_bytes.get(key)
         if ref is None:
             k = len(self.by_bytes)
             ref = self.by_bytes[key] = {SAMPLES_TAG: k}
             out.append((S.TOPIC_SAMPLES, step, {"run_id": self.run_id, "set": k, "points": encode_array(points)}))
-        self.by_id[id(points)] = (points, ref)
-        return ref
+        return self.by_id.keep(points, ref)
 
 
 def _run_metadata(run: Any) -> dict[str, str]:
@@ -306,7 +304,7 @@ def encode_run(run: Any, *, view: bool = False) -> EncodedRun:
         "found": bool(run.search.found),
         "rounding_safety": {a.trajectory.label: bool(a.verdicts[("rounding", True)].ok) for a in run.approaches},
     }
-    shared: dict[int, tuple[Any, bytes]] = {}
+    shared = IdentityMemo()
     out = [(t, step, _dumps_message(t, body, shared)) for t, step, body in msgs[:-1]]
     end_topic, end_step, end = msgs[-1]
     if view:

@@ -49,7 +49,7 @@ from typing import Any
 import numpy as np
 
 __all__ = ["CodecError", "encode", "encode_dataclass", "shared_values", "decode", "decode_dataclass", "encode_array",
-           "decode_array", "trust_module", "ARRAY_KEYS", "MOVED_CLASSES", "strict_json", "SAMPLES_TAG"]
+           "decode_array", "trust_module", "ARRAY_KEYS", "MOVED_CLASSES", "strict_json", "SAMPLES_TAG", "IdentityMemo"]
 
 ARRAY_KEYS = frozenset(("dtype", "shape", "data"))
 _CANONICAL_NAN = struct.pack("<d", float("nan"))
@@ -222,9 +222,28 @@ def _dataclass_info(cls: type) -> tuple[str, tuple[str, ...]]:
     return info
 
 
-#: Within :func:`shared_values`: id -> (object, its JSON form) of the tuples and dataclass instances encoded
-_MEMO: contextvars.ContextVar[dict[int, tuple[Any, Any]] | None] = contextvars.ContextVar("uavlog_codec_memo",
-                                                                                         default=None)
+class IdentityMemo:
+    """Values remembered per *object* (by identity, the object kept alive with its value, so that its id
+    cannot be reused meanwhile): what a run's encoding computes once for an object its approaches share."""
+
+    __slots__ = ("_by_id",)
+
+    def __init__(self) -> None:
+        self._by_id: dict[int, tuple[Any, Any]] = {}
+
+    def get(self, obj: Any) -> Any:
+        """The value kept for ``obj`` itself, or ``None``."""
+        hit = self._by_id.get(id(obj))
+        return hit[1] if hit is not None and hit[0] is obj else None
+
+    def keep(self, obj: Any, value: Any) -> Any:
+        """Remember ``value`` (not ``None``) for ``obj``; returns ``value``."""
+        self._by_id[id(obj)] = (obj, value)
+        return value
+
+
+#: Within :func:`shared_values`: the JSON forms of the tuples and dataclass instances encoded
+_MEMO: contextvars.ContextVar[IdentityMemo | None] = contextvars.ContextVar("uavlog_codec_memo", default=None)
 
 
 @contextlib.contextmanager
@@ -232,7 +251,7 @@ def shared_values():
     """Within the block, :func:`encode` encodes each tuple and dataclass *object* once and hands out the same
     JSON form for it again (the objects must not change meanwhile): a run's approaches share their curves'
     verdicts, metrics and pieces as objects. The output is the same as without it. Per thread (a context var)."""
-    token = _MEMO.set({})
+    token = _MEMO.set(IdentityMemo())
     try:
         yield
     finally:
@@ -244,9 +263,9 @@ def encode_dataclass(value: Any, replace: dict[str, Any] | None = None) -> dict[
     (those fields are not encoded: a verdict's ``points`` as a ``$samples`` reference, say)."""
     memo = None if replace else _MEMO.get()
     if memo is not None:
-        hit = memo.get(id(value))
-        if hit is not None and hit[0] is value:
-            return hit[1]
+        hit = memo.get(value)
+        if hit is not None:
+            return hit
     name, names = _dataclass_info(type(value))
     if replace:
         fields = {n: replace[n] if n in replace else encode(getattr(value, n)) for n in names}
@@ -254,7 +273,7 @@ def encode_dataclass(value: Any, replace: dict[str, Any] | None = None) -> dict[
         fields = {n: encode(getattr(value, n)) for n in names}
     out = {"$dataclass": name, "fields": fields}
     if memo is not None:
-        memo[id(value)] = (value, out)
+        memo.keep(value, out)
     return out
 
 
@@ -269,12 +288,12 @@ def _encode_list(v: list) -> list:
 def _encode_tuple(v: tuple) -> dict[str, Any]:
     memo = _MEMO.get()
     if memo is not None:
-        hit = memo.get(id(v))
-        if hit is not None and hit[0] is v:
-            return hit[1]
+        hit = memo.get(v)
+        if hit is not None:
+            return hit
     out = _encode_arrays(v) if _packable(v) else {"$tuple": [encode(x) for x in v]}
     if memo is not None:
-        memo[id(v)] = (v, out)
+        memo.keep(v, out)
     return out
 
 

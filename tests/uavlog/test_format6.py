@@ -253,9 +253,10 @@ def test_messages_written_in_parts_are_the_bytes_json_dumps_writes(run30):
     """The encoder writes array fields and shared verdict/metrics text in parts: the result must be what
     json.dumps gives for the whole body (the format is that JSON), including keys that need escaping."""
     from uavlog.archive import _dumps_message, run_messages
+    from uavlog.codec import IdentityMemo
 
     dumps = lambda b: json.dumps(b, separators=(",", ":"), ensure_ascii=False, allow_nan=False).encode()  # noqa
-    shared: dict = {}
+    shared = IdentityMemo()
     msgs = run_messages(run30)
     assert {t for t, _, _ in msgs} >= {S.TOPIC_SAMPLES, S.TOPIC_ENVIRONMENT, S.TOPIC_VERDICT, S.TOPIC_METRICS}
     for t, _, body in msgs:
@@ -263,10 +264,10 @@ def test_messages_written_in_parts_are_the_bytes_json_dumps_writes(run30):
     arr = encode(np.arange(6.0).reshape(3, 2))
     odd = {"run_id": "é\"\n", "a\"b": arr, "x": [1.5, None], "y": arr, "verdict": {"k": arr}, "z": "ü"}
     for topic in (S.TOPIC_VERDICT, S.TOPIC_SAMPLES):
-        assert _dumps_message(topic, odd, {}) == dumps(odd)
+        assert _dumps_message(topic, odd, IdentityMemo()) == dumps(odd)
     not_quite = {"run_id": "r", "points": {"shape": [1], "dtype": "float64", "data": "AAAAAAAAAAA="}}  # key order
-    assert _dumps_message(S.TOPIC_SAMPLES, not_quite, {}) == dumps(not_quite)
-    assert _dumps_message(S.TOPIC_SAMPLES, {"run_id": "r"}, {}) == dumps({"run_id": "r"})
+    assert _dumps_message(S.TOPIC_SAMPLES, not_quite, IdentityMemo()) == dumps(not_quite)
+    assert _dumps_message(S.TOPIC_SAMPLES, {"run_id": "r"}, IdentityMemo()) == dumps({"run_id": "r"})
 
 
 def test_resuming_a_format5_campaign_keeps_its_runs_bytes_and_reads_back(tmp_path):
