@@ -11,7 +11,6 @@ in general not.
 
 from __future__ import annotations
 
-import heapq
 import math
 from dataclasses import dataclass
 
@@ -155,36 +154,143 @@ def _near_segments(ctrl: np.ndarray, i: int, poly: np.ndarray, ub: float, out: n
 
 
 @numba.njit(cache=True)
+def _seg_d2(px: float, py: float, sx: float, sy: float, ex: float, ey: float, L2: float) -> float:
+    """Squared distance from ``(px, py)`` to the segment from ``(sx, sy)`` along ``(ex, ey)``
+    (``L2 = |e|²``), the very operations of :func:`_hull_bound`."""
+    u = 0.0
+    if L2 > 0.0:
+        u = min(max(((px - sx) * ex + (py - sy) * ey) / L2, 0.0), 1.0)
+    dx, dy = px - sx - u * ex, py - sy - u * ey
+    return dx * dx + dy * dy
+
+
+@numba.njit(cache=True)
+def _key_lt(a0: float, a1: float, a2: float, a3: float, hp: np.ndarray, b: int) -> bool:
+    """``(a0, a1, a2, a3) < tuple(hp[b])`` as Python compares tuples: at the first unequal item."""
+    if a0 != hp[b, 0]:
+        return a0 < hp[b, 0]
+    if a1 != hp[b, 1]:
+        return a1 < hp[b, 1]
+    if a2 != hp[b, 2]:
+        return a2 < hp[b, 2]
+    if a3 != hp[b, 3]:
+        return a3 < hp[b, 3]
+    return False
+
+
+@numba.njit(cache=True)
+def _sift_down(hp: np.ndarray, start: int, pos: int) -> None:
+    """CPython's ``heapq._siftdown`` on the rows of ``hp`` (tuples ``(-bound, piece, t0, t1)``)."""
+    n0, n1, n2, n3 = hp[pos, 0], hp[pos, 1], hp[pos, 2], hp[pos, 3]
+    while pos > start:
+        parent = (pos - 1) >> 1
+        if _key_lt(n0, n1, n2, n3, hp, parent):
+            hp[pos, 0], hp[pos, 1], hp[pos, 2], hp[pos, 3] = hp[parent, 0], hp[parent, 1], hp[parent, 2], hp[parent, 3]
+            pos = parent
+            continue
+        break
+    hp[pos, 0], hp[pos, 1], hp[pos, 2], hp[pos, 3] = n0, n1, n2, n3
+
+
+@numba.njit(cache=True)
+def _heap_push(hp: np.ndarray, n: int, k0: float, k1: float, k2: float, k3: float) -> np.ndarray:
+    """``heapq.heappush`` of ``(k0, k1, k2, k3)`` onto the ``n`` rows of ``hp`` (grown when full)."""
+    if n >= hp.shape[0]:
+        nh = np.empty((2 * hp.shape[0], 4))
+        for r in range(n):
+            nh[r, 0], nh[r, 1], nh[r, 2], nh[r, 3] = hp[r, 0], hp[r, 1], hp[r, 2], hp[r, 3]
+        hp = nh
+    hp[n, 0], hp[n, 1], hp[n, 2], hp[n, 3] = k0, k1, k2, k3
+    _sift_down(hp, 0, n)
+    return hp
+
+
+@numba.njit(cache=True)
+def _heap_pop(hp: np.ndarray, n: int) -> tuple[float, float, float, float]:
+    """``heapq.heappop`` from the ``n`` (> 0) rows of ``hp``: the smallest row, by CPython's
+    algorithm (``_siftup``, then ``_siftdown``), so rows leave in the order ``heapq`` gives."""
+    last = n - 1
+    r0, r1, r2, r3 = hp[0, 0], hp[0, 1], hp[0, 2], hp[0, 3]
+    if last == 0:
+        return r0, r1, r2, r3
+    hp[0, 0], hp[0, 1], hp[0, 2], hp[0, 3] = hp[last, 0], hp[last, 1], hp[last, 2], hp[last, 3]
+    # _siftup(heap, 0) over the `last` rows left
+    pos = 0
+    n0, n1, n2, n3 = hp[0, 0], hp[0, 1], hp[0, 2], hp[0, 3]
+    child = 1
+    while child < last:
+        right = child + 1
+        if right < last and not _key_lt(hp[child, 0], hp[child, 1], hp[child, 2], hp[child, 3], hp, right):
+            child = right
+        hp[pos, 0], hp[pos, 1], hp[pos, 2], hp[pos, 3] = hp[child, 0], hp[child, 1], hp[child, 2], hp[child, 3]
+        pos = child
+        child = 2 * pos + 1
+    hp[pos, 0], hp[pos, 1], hp[pos, 2], hp[pos, 3] = n0, n1, n2, n3
+    _sift_down(hp, 0, pos)
+    return r0, r1, r2, r3
+
+
+@numba.njit(cache=True)
 def _max_deviation_kernel(ctrl: np.ndarray, poly: np.ndarray, tol: float) -> float:
     """``max_t dist(P(t), poly)`` over all pieces, attained and at most ``tol`` below the
-    true maximum (best-first branch and bound, see :attr:`ShapeMetrics.max_deviation`)."""
+    true maximum (best-first branch and bound, see :attr:`ShapeMetrics.max_deviation`).
+
+    The intervals wait in an array heap of rows ``(-bound, piece, t0, t1)``, pushed and popped by
+    CPython's ``heapq`` algorithm with Python's tuple order, so they leave in the order a
+    ``heapq`` of those tuples gives. Halving ``[t0, t1]`` at ``tm`` evaluates the distances of the
+    five points ``P(t0)``, ``P[t0, tm]``, ``P(tm)``, ``P[tm, t1]``, ``P(t1)`` to each near segment
+    once (two :func:`_subarc` calls would take six, ``P(tm)`` twice): the same values, the same
+    bounds; ``f(t0)`` and ``f(t1)`` are in ``best`` already (they were when the interval was made).
+    """
     best = 0.0
     n = ctrl.shape[0]
-    nseg = max(poly.shape[0] - 1, 1)
+    k = poly.shape[0]
+    nseg = max(k - 1, 1)
     every = np.empty(nseg, dtype=np.int64)  # every segment (a loop: np.arange costs compile time)
     for j in range(nseg):
         every[j] = j
     near = np.empty((n, nseg), dtype=np.int64)  # per piece, the segments that matter on its sub-arcs
     nnear = np.empty(n, dtype=np.int64)
-    heap = [(-np.inf, 0, 0.0, 0.0)]  # (-bound, piece, t0, t1); numba types the list by its first item
-    heap.pop()
+    hp = np.empty((max(2 * n, 16), 4))
+    hn = 0
     for i in range(n):
         fa, fb, ub = _subarc(ctrl, i, 0.0, 1.0, poly, every, nseg)
         best = max(best, fa, fb)
-        heapq.heappush(heap, (-ub, i, 0.0, 1.0))
+        hp = _heap_push(hp, hn, -ub, float(i), 0.0, 1.0)
+        hn += 1
         nnear[i] = _near_segments(ctrl, i, poly, ub, near[i])
-    while heap:
-        neg, i, t0, t1 = heapq.heappop(heap)
+    while hn > 0:
+        neg, fi, t0, t1 = _heap_pop(hp, hn)
+        hn -= 1
         if -neg <= best + tol:
             break  # every interval left is bounded by this one
         tm = 0.5 * (t0 + t1)
         if not t0 < tm < t1:
             continue  # t0, t1 adjacent floats: the sub-arc is a point up to rounding, its f counted
-        for lo, hi in ((t0, tm), (tm, t1)):
-            fa, fb, ub = _subarc(ctrl, i, lo, hi, poly, near[i], nnear[i])
-            best = max(best, fa, fb)
-            if ub > best + tol:
-                heapq.heappush(heap, (-ub, i, lo, hi))
+        i = int(fi)
+        ax, ay = _blossom(ctrl, i, t0, t0)
+        m1x, m1y = _blossom(ctrl, i, t0, tm)
+        px, py = _blossom(ctrl, i, tm, tm)
+        m2x, m2y = _blossom(ctrl, i, tm, t1)
+        bx, by = _blossom(ctrl, i, t1, t1)
+        fm = ub1 = ub2 = np.inf
+        for q in range(nnear[i]):
+            j = near[i, q]
+            sx, sy = poly[j, 0], poly[j, 1]
+            ex, ey = poly[min(j + 1, k - 1), 0] - sx, poly[min(j + 1, k - 1), 1] - sy
+            L2 = ex * ex + ey * ey
+            dm = _seg_d2(px, py, sx, sy, ex, ey, L2)
+            fm = min(fm, dm)
+            ub1 = min(ub1, max(max(_seg_d2(ax, ay, sx, sy, ex, ey, L2), _seg_d2(m1x, m1y, sx, sy, ex, ey, L2)), dm))
+            ub2 = min(ub2, max(max(dm, _seg_d2(m2x, m2y, sx, sy, ex, ey, L2)), _seg_d2(bx, by, sx, sy, ex, ey, L2)))
+        best = max(best, np.sqrt(fm))
+        ub1, ub2 = np.sqrt(ub1), np.sqrt(ub2)
+        if ub1 > best + tol:
+            hp = _heap_push(hp, hn, -ub1, fi, t0, tm)
+            hn += 1
+        if ub2 > best + tol:
+            hp = _heap_push(hp, hn, -ub2, fi, tm, t1)
+            hn += 1
     return best
 
 

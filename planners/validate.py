@@ -610,6 +610,7 @@ def _clearance_kernel(power: np.ndarray, forb: np.ndarray) -> float:
     roots = np.empty(3)
     splits = np.empty(4)
     parts = np.empty((power.shape[0] * 3, 3))
+    quarter = np.empty((5, 2))
     npart = 0
     best = np.inf
     for p in range(power.shape[0]):
@@ -664,6 +665,10 @@ def _clearance_kernel(power: np.ndarray, forb: np.ndarray) -> float:
         xmin, xmax = min(x0, x1), max(x0, x1)
         ymin, ymax = min(y0, y1), max(y0, y1)
         sag = 0.25 * np.hypot(cx, cy) * (s1 - s0) * (s1 - s0)  # max |P(t) - chord(t)| = |C| h²/4
+        if sag > 0.0:  # the quarters of a curved part, each within sag/16 of its own chord
+            for m in range(5):
+                t = s0 + 0.25 * m * (s1 - s0) if 0 < m < 4 else (s0 if m == 0 else s1)
+                quarter[m, 0], quarter[m, 1] = _f(ax, bx, cx, t), _f(ay, by, cy, t)
         r = min(2.0, best)
         while True:
             # squares within Chebyshev distance r of the part (a superset of the Euclidean r-ball)
@@ -681,6 +686,13 @@ def _clearance_kernel(power: np.ndarray, forb: np.ndarray) -> float:
                     # the chord is skipped (the margin dwarfs rounding, so the minimum is the same)
                     if _segment_box_dist(x0, y0, x1, y1, col, row) - sag > best + 1e-9:
                         continue
+                    if sag > 0.0:  # the same test for the quarters: a tighter bound where the part bends
+                        lb = np.inf
+                        for m in range(4):
+                            lb = min(lb, _segment_box_dist(quarter[m, 0], quarter[m, 1], quarter[m + 1, 0],
+                                                           quarter[m + 1, 1], col, row))
+                        if lb - 0.0625 * sag > best + 1e-9:
+                            continue
                     d = _part_square_dist(ax, ay, bx, by, cx, cy, s0, s1, col, row, roots)
                     if d < best:
                         best = d
