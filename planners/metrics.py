@@ -128,29 +128,59 @@ def _subarc(ctrl: np.ndarray, i: int, t0: float, t1: float, poly: np.ndarray, se
 
 
 @numba.njit(cache=True)
-def _near_segments(ctrl: np.ndarray, i: int, poly: np.ndarray, ub: float, out: np.ndarray) -> int:
-    """The segments of ``poly`` that can attain a minimum of :func:`_hull_bound` on a sub-arc of
-    piece ``i`` (written to ``out``; their count returned), given ``ub``, that bound on the
-    whole piece: a sub-arc's control triangle lies in the piece's, so its three minima are at
-    most ``ub``, and a segment farther than ``ub`` from the piece's bounding box attains none
-    (with a margin for rounding, so the minima are the same to the bit)."""
+def _piece_bound(ctrl: np.ndarray, i: int, poly: np.ndarray, j0: int, g2: np.ndarray,
+                 out: np.ndarray) -> tuple[float, float, float, int, int]:
+    """:func:`_subarc` of the whole piece ``i`` over every segment of ``poly`` — ``f(P(0))``,
+    ``f(P(1))`` and the bound ``ub`` — and the segments that can attain a minimum of
+    :func:`_hull_bound` on a sub-arc of the piece (written to ``out``; their count returned),
+    and the segment nearest to the piece (by its bound), to start the next piece's search at.
+
+    Each segment's gap to the piece's control-point bounding box is a lower bound of its three
+    distances (less a margin for rounding): a segment whose gap exceeds the three minima found so
+    far (visiting the segments from ``j0`` on, around) cannot attain them and is not evaluated,
+    so the minima are those over every segment, to the bit. A sub-arc's control triangle lies in
+    the piece's, so its three minima are at most ``ub``, and a segment farther than ``ub`` from
+    the box attains none (with the same margin): the others are ``out``.
+    """
     x_lo = min(ctrl[i, 0, 0], min(ctrl[i, 1, 0], ctrl[i, 2, 0]))
     x_hi = max(ctrl[i, 0, 0], max(ctrl[i, 1, 0], ctrl[i, 2, 0]))
     y_lo = min(ctrl[i, 0, 1], min(ctrl[i, 1, 1], ctrl[i, 2, 1]))
     y_hi = max(ctrl[i, 0, 1], max(ctrl[i, 1, 1], ctrl[i, 2, 1]))
     slack = 1e-12 * (1.0 + max(max(abs(x_lo), abs(x_hi)), max(abs(y_lo), abs(y_hi))))
-    lim = ub * (1.0 + 1e-9)
     k = poly.shape[0]
-    m = 0
-    for j in range(max(k - 1, 1)):
+    nseg = max(k - 1, 1)
+    for j in range(nseg):
         e = min(j + 1, k - 1)
         gx = max(0.0, max(min(poly[j, 0], poly[e, 0]) - x_hi, x_lo - max(poly[j, 0], poly[e, 0])))
         gy = max(0.0, max(min(poly[j, 1], poly[e, 1]) - y_hi, y_lo - max(poly[j, 1], poly[e, 1])))
         gx, gy = max(0.0, gx - slack), max(0.0, gy - slack)
-        if not gx * gx + gy * gy > lim * lim:
+        g2[j] = gx * gx + gy * gy
+    ax, ay = _blossom(ctrl, i, 0.0, 0.0)
+    mx, my = _blossom(ctrl, i, 0.0, 1.0)
+    bx, by = _blossom(ctrl, i, 1.0, 1.0)
+    fa = fb = ub = np.inf
+    jbest = j0
+    for q in range(nseg):
+        j = j0 + q if j0 + q < nseg else j0 + q - nseg
+        if g2[j] > max(max(fa, fb), ub) * (1.0 + 1e-8):
+            continue
+        sx, sy = poly[j, 0], poly[j, 1]
+        ex, ey = poly[min(j + 1, k - 1), 0] - sx, poly[min(j + 1, k - 1), 1] - sy
+        L2 = ex * ex + ey * ey
+        da = _seg_d2(ax, ay, sx, sy, ex, ey, L2)
+        db = _seg_d2(bx, by, sx, sy, ex, ey, L2)
+        worst = max(max(da, _seg_d2(mx, my, sx, sy, ex, ey, L2)), db)
+        fa, fb = min(fa, da), min(fb, db)
+        if worst < ub:
+            ub, jbest = worst, j
+    ub = np.sqrt(ub)
+    lim = ub * (1.0 + 1e-9)
+    m = 0
+    for j in range(nseg):
+        if not g2[j] > lim * lim:
             out[m] = j
             m += 1
-    return m
+    return np.sqrt(fa), np.sqrt(fb), ub, m, jbest
 
 
 @numba.njit(cache=True)
@@ -246,19 +276,17 @@ def _max_deviation_kernel(ctrl: np.ndarray, poly: np.ndarray, tol: float) -> flo
     n = ctrl.shape[0]
     k = poly.shape[0]
     nseg = max(k - 1, 1)
-    every = np.empty(nseg, dtype=np.int64)  # every segment (a loop: np.arange costs compile time)
-    for j in range(nseg):
-        every[j] = j
     near = np.empty((n, nseg), dtype=np.int64)  # per piece, the segments that matter on its sub-arcs
     nnear = np.empty(n, dtype=np.int64)
+    g2 = np.empty(nseg)
     hp = np.empty((max(2 * n, 16), 4))
     hn = 0
+    j0 = 0
     for i in range(n):
-        fa, fb, ub = _subarc(ctrl, i, 0.0, 1.0, poly, every, nseg)
+        fa, fb, ub, nnear[i], j0 = _piece_bound(ctrl, i, poly, j0, g2, near[i])
         best = max(best, fa, fb)
         hp = _heap_push(hp, hn, -ub, float(i), 0.0, 1.0)
         hn += 1
-        nnear[i] = _near_segments(ctrl, i, poly, ub, near[i])
     while hn > 0:
         neg, fi, t0, t1 = _heap_pop(hp, hn)
         hn -= 1
