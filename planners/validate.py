@@ -548,7 +548,9 @@ def _box_dist(px: float, py: float, col: int, row: int) -> float:
 @numba.njit(cache=True)
 def _segment_box_dist(x0: float, y0: float, x1: float, y1: float, col: int, row: int) -> float:
     """Distance from the segment ``(x0, y0)–(x1, y1)`` to the closed square of ``(col, row)``:
-    0 if they meet (slab test), else attained at an end of the segment or a corner of the square."""
+    0 if they meet (slab test), else attained at an end of the segment or a corner of the square.
+    Only a bound of the clearance search (compared with a 1e-9 margin), so squared distances and
+    one square root, not a correctly rounded ``hypot`` per corner."""
     dx, dy = x1 - x0, y1 - y0
     lo, hi = 0.0, 1.0
     meets = True
@@ -563,15 +565,20 @@ def _segment_box_dist(x0: float, y0: float, x1: float, y1: float, col: int, row:
             lo, hi = max(lo, ta), min(hi, tb)
     if meets and lo <= hi:
         return 0.0
-    best = min(_box_dist(x0, y0, col, row), _box_dist(x1, y1, col, row))
+    best = np.inf
+    for px, py in ((x0, y0), (x1, y1)):
+        ex = max(abs(px - col) - 0.5, 0.0)
+        ey = max(abs(py - row) - 0.5, 0.0)
+        best = min(best, ex * ex + ey * ey)
     L2 = dx * dx + dy * dy
     for kx in (col - 0.5, col + 0.5):
         for ky in (row - 0.5, row + 0.5):
             u = 0.0
             if L2 > 0.0:
                 u = min(max(((kx - x0) * dx + (ky - y0) * dy) / L2, 0.0), 1.0)
-            best = min(best, np.hypot(x0 + u * dx - kx, y0 + u * dy - ky))
-    return best
+            ex, ey = x0 + u * dx - kx, y0 + u * dy - ky
+            best = min(best, ex * ex + ey * ey)
+    return np.sqrt(best)
 
 
 @numba.njit(cache=True)
@@ -664,7 +671,8 @@ def _clearance_kernel(power: np.ndarray, forb: np.ndarray) -> float:
         y0, y1 = _f(ay, by, cy, s0), _f(ay, by, cy, s1)
         xmin, xmax = min(x0, x1), max(x0, x1)
         ymin, ymax = min(y0, y1), max(y0, y1)
-        sag = 0.25 * np.hypot(cx, cy) * (s1 - s0) * (s1 - s0)  # max |P(t) - chord(t)| = |C| h²/4
+        # max |P(t) - chord(t)| = |C| h²/4 (a bound: no need of hypot's last bit)
+        sag = 0.25 * np.sqrt(cx * cx + cy * cy) * (s1 - s0) * (s1 - s0)
         if sag > 0.0:  # the quarters of a curved part, each within sag/16 of its own chord
             for m in range(5):
                 t = s0 + 0.25 * m * (s1 - s0) if 0 < m < 4 else (s0 if m == 0 else s1)
