@@ -681,8 +681,8 @@ def _clearance_kernel(power: np.ndarray, forb: np.ndarray) -> float:
         while True:
             # squares within Chebyshev distance r of the part (a superset of the Euclidean r-ball)
             c_lo, c_hi = _columns(x0, x1, r, w)
+            r_lo, r_hi = _columns(y0, y1, r, h)  # the rows of the box: those of every column's visit
             for col in range(c_lo, c_hi + 1):
-                ok, ta, tb, r_lo, r_hi = _column_rows(ax, ay, bx, by, cx, cy, s0, s1, col, r, h)
                 for row in range(r_lo, r_hi + 1):
                     if not forb[row, col]:
                         continue
