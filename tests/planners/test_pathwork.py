@@ -322,6 +322,14 @@ def test_piece_bound_is_the_bound_over_every_segment_and_keeps_what_sub_arcs_nee
                 assert _subarc(ctrl, i, lo, hi, poly, near[:m].copy(), m) == _subarc(ctrl, i, lo, hi, poly, every, nseg)
 
 
+def _random_curve(rng, lo: float, hi: float) -> np.ndarray:
+    """Power coefficients of three joined, sharply bent quadratic pieces around a point in [lo, hi]²."""
+    ctrl = rng.uniform(lo, hi, 2) + rng.normal(0.0, 2.0, (3, 3, 2))
+    ctrl[1:, 0] = ctrl[:-1, 2]
+    coef = np.stack([ctrl[:, 0], 2.0 * (ctrl[:, 1] - ctrl[:, 0]), ctrl[:, 0] - 2.0 * ctrl[:, 1] + ctrl[:, 2]], axis=1)
+    return np.ascontiguousarray(coef)
+
+
 def test_clearance_of_bent_pieces_near_squares_is_the_minimum_over_every_square():
     # sharply bent quadratic pieces among dense squares: the pruning by the quarters' chords
     # (and by the chord) is tested where the curve's sag is large
@@ -330,15 +338,22 @@ def test_clearance_of_bent_pieces_near_squares_is_the_minimum_over_every_square(
     checked = 0
     for _ in range(4000):
         forb = (rng.random((14, 14)) < 0.15).astype(np.uint8)
-        ctrl = rng.uniform(5.5, 8.5, 2) + rng.normal(0.0, 2.0, (3, 3, 2))
-        ctrl[1:, 0] = ctrl[:-1, 2]
-        coef = np.stack([ctrl[:, 0], 2.0 * (ctrl[:, 1] - ctrl[:, 0]), ctrl[:, 0] - 2.0 * ctrl[:, 1] + ctrl[:, 2]], axis=1)
-        coef = np.ascontiguousarray(coef)
+        coef = _random_curve(rng, 5.5, 8.5)
         got = _clearance_kernel(coef, forb)
         if got > 0.0:  # free: the exact minimum (a curve in contact has 0.0, from the contact walk's side)
             assert got == _clearance_brute(coef, forb)
             checked += 1
     assert checked > 400
+    # sparse squares, most farther than 2 cells from the curve: the search widens in rounds
+    far = 0
+    for _ in range(200):
+        forb = (rng.random((30, 30)) < 0.01).astype(np.uint8)
+        coef = _random_curve(rng, 12.0, 18.0)
+        got = _clearance_kernel(coef, forb)
+        if got > 0.0:
+            assert got == _clearance_brute(coef, forb)
+            far += got > 2.0
+    assert far > 50
 
 
 # ------------------------------------------------------------------ compiled metrics vs numpy
