@@ -11,6 +11,7 @@ in general not.
 
 from __future__ import annotations
 
+import heapq
 import math
 from dataclasses import dataclass
 
@@ -128,136 +129,88 @@ def _subarc(ctrl: np.ndarray, i: int, t0: float, t1: float, poly: np.ndarray, se
 
 
 @numba.njit(cache=True)
-def _piece_bound(ctrl: np.ndarray, i: int, poly: np.ndarray, j0: int, g2: np.ndarray,
-                 out: np.ndarray) -> tuple[float, float, float, int, int]:
+def _piece_bound(ctrl: np.ndarray, i: int, poly: np.ndarray, seg: np.ndarray,
+                 out: np.ndarray) -> tuple[float, float, float, int]:
     """:func:`_subarc` of the whole piece ``i`` over every segment of ``poly`` — ``f(P(0))``,
     ``f(P(1))`` and the bound ``ub`` — and the segments that can attain a minimum of
-    :func:`_hull_bound` on a sub-arc of the piece (written to ``out``; their count returned),
-    and the segment nearest to the piece (by its bound), to start the next piece's search at.
+    :func:`_hull_bound` on a sub-arc of the piece (written to ``out``; their count returned).
 
-    Each segment's gap to the piece's control-point bounding box is a lower bound of its three
+    A segment's gap to the piece's control-point bounding box is a lower bound of its three
     distances (less a margin for rounding): a segment whose gap exceeds the three minima found so
-    far (visiting the segments from ``j0`` on, around) cannot attain them and is not evaluated,
-    so the minima are those over every segment, to the bit. A sub-arc's control triangle lies in
-    the piece's, so its three minima are at most ``ub``, and a segment farther than ``ub`` from
-    the box attains none (with the same margin): the others are ``out``.
+    far cannot attain them and is not evaluated, so the minima are those over every segment, to
+    the bit. A sub-arc's control triangle lies in the piece's, so its three minima are at most
+    ``ub``, and a segment farther than ``ub`` from the box attains none (with the same margin):
+    the others are ``out``. ``seg``: :func:`_segments` of ``poly``.
     """
     x_lo = min(ctrl[i, 0, 0], min(ctrl[i, 1, 0], ctrl[i, 2, 0]))
     x_hi = max(ctrl[i, 0, 0], max(ctrl[i, 1, 0], ctrl[i, 2, 0]))
     y_lo = min(ctrl[i, 0, 1], min(ctrl[i, 1, 1], ctrl[i, 2, 1]))
     y_hi = max(ctrl[i, 0, 1], max(ctrl[i, 1, 1], ctrl[i, 2, 1]))
     slack = 1e-12 * (1.0 + max(max(abs(x_lo), abs(x_hi)), max(abs(y_lo), abs(y_hi))))
-    k = poly.shape[0]
-    nseg = max(k - 1, 1)
-    for j in range(nseg):
-        e = min(j + 1, k - 1)
-        gx = max(0.0, max(min(poly[j, 0], poly[e, 0]) - x_hi, x_lo - max(poly[j, 0], poly[e, 0])))
-        gy = max(0.0, max(min(poly[j, 1], poly[e, 1]) - y_hi, y_lo - max(poly[j, 1], poly[e, 1])))
-        gx, gy = max(0.0, gx - slack), max(0.0, gy - slack)
-        g2[j] = gx * gx + gy * gy
     ax, ay = _blossom(ctrl, i, 0.0, 0.0)
     mx, my = _blossom(ctrl, i, 0.0, 1.0)
     bx, by = _blossom(ctrl, i, 1.0, 1.0)
-    fa = fb = ub = np.inf
-    jbest = j0
-    for q in range(nseg):
-        j = j0 + q if j0 + q < nseg else j0 + q - nseg
-        if g2[j] > max(max(fa, fb), ub) * (1.0 + 1e-8):
-            continue
-        sx, sy = poly[j, 0], poly[j, 1]
-        ex, ey = poly[min(j + 1, k - 1), 0] - sx, poly[min(j + 1, k - 1), 1] - sy
-        L2 = ex * ex + ey * ey
-        da = _seg_d2(ax, ay, sx, sy, ex, ey, L2)
-        db = _seg_d2(bx, by, sx, sy, ex, ey, L2)
-        worst = max(max(da, _seg_d2(mx, my, sx, sy, ex, ey, L2)), db)
-        fa, fb = min(fa, da), min(fb, db)
-        if worst < ub:
-            ub, jbest = worst, j
-    ub = np.sqrt(ub)
-    lim = ub * (1.0 + 1e-9)
+    k = poly.shape[0]
+    fa = np.inf
+    fb = np.inf
+    ub = np.inf
     m = 0
-    for j in range(nseg):
-        if not g2[j] > lim * lim:
+    for j in range(max(k - 1, 1)):
+        e = min(j + 1, k - 1)
+        gx = max(0.0, max(min(poly[j, 0], poly[e, 0]) - x_hi, x_lo - max(poly[j, 0], poly[e, 0])) - slack)
+        gy = max(0.0, max(min(poly[j, 1], poly[e, 1]) - y_hi, y_lo - max(poly[j, 1], poly[e, 1])) - slack)
+        g2 = gx * gx + gy * gy
+        if not g2 > max(max(fa, fb), ub) * (1.0 + 1e-8):
+            da = _seg_d2(ax, ay, seg, j)
+            db = _seg_d2(bx, by, seg, j)
+            fa = min(fa, da)
+            fb = min(fb, db)
+            ub = min(ub, max(max(da, _seg_d2(mx, my, seg, j)), db))
+        # keep every segment that may be near (ub only falls: pruned again below)
+        if not g2 > ub * (1.0 + 1e-8):
             out[m] = j
             m += 1
-    return np.sqrt(fa), np.sqrt(fb), ub, m, jbest
+    ub = np.sqrt(ub)
+    lim = ub * (1.0 + 1e-9)
+    n = 0
+    for q in range(m):  # the near segments, by the final ub (what _near_segments kept)
+        j = out[q]
+        e = min(j + 1, k - 1)
+        gx = max(0.0, max(min(poly[j, 0], poly[e, 0]) - x_hi, x_lo - max(poly[j, 0], poly[e, 0])) - slack)
+        gy = max(0.0, max(min(poly[j, 1], poly[e, 1]) - y_hi, y_lo - max(poly[j, 1], poly[e, 1])) - slack)
+        if not gx * gx + gy * gy > lim * lim:
+            out[n] = j
+            n += 1
+    return np.sqrt(fa), np.sqrt(fb), ub, n
 
 
 @numba.njit(cache=True)
-def _seg_d2(px: float, py: float, sx: float, sy: float, ex: float, ey: float, L2: float) -> float:
-    """Squared distance from ``(px, py)`` to the segment from ``(sx, sy)`` along ``(ex, ey)``
-    (``L2 = |e|²``), the very operations of :func:`_hull_bound`."""
+def _segments(poly: np.ndarray) -> np.ndarray:
+    """Per segment ``j`` of ``poly``: its start ``s``, its vector ``e`` and ``|e|²``, the values
+    :func:`_hull_bound` computes per segment."""
+    k = poly.shape[0]
+    seg = np.empty((max(k - 1, 1), 5))
+    for j in range(seg.shape[0]):
+        e = min(j + 1, k - 1)
+        seg[j, 0] = poly[j, 0]
+        seg[j, 1] = poly[j, 1]
+        seg[j, 2] = poly[e, 0] - poly[j, 0]
+        seg[j, 3] = poly[e, 1] - poly[j, 1]
+        seg[j, 4] = seg[j, 2] * seg[j, 2] + seg[j, 3] * seg[j, 3]
+    return seg
+
+
+@numba.njit(cache=True)
+def _seg_d2(px: float, py: float, seg: np.ndarray, j: int) -> float:
+    """Squared distance from ``(px, py)`` to segment ``j`` of :func:`_segments`, the very
+    operations of :func:`_hull_bound`."""
+    sx, sy, ex, ey, L2 = seg[j, 0], seg[j, 1], seg[j, 2], seg[j, 3], seg[j, 4]
     u = 0.0
     if L2 > 0.0:
         u = min(max(((px - sx) * ex + (py - sy) * ey) / L2, 0.0), 1.0)
-    dx, dy = px - sx - u * ex, py - sy - u * ey
+    dx = px - sx - u * ex
+    dy = py - sy - u * ey
     return dx * dx + dy * dy
-
-
-@numba.njit(cache=True)
-def _key_lt(a0: float, a1: float, a2: float, a3: float, hp: np.ndarray, b: int) -> bool:
-    """``(a0, a1, a2, a3) < tuple(hp[b])`` as Python compares tuples: at the first unequal item."""
-    if a0 != hp[b, 0]:
-        return a0 < hp[b, 0]
-    if a1 != hp[b, 1]:
-        return a1 < hp[b, 1]
-    if a2 != hp[b, 2]:
-        return a2 < hp[b, 2]
-    if a3 != hp[b, 3]:
-        return a3 < hp[b, 3]
-    return False
-
-
-@numba.njit(cache=True)
-def _sift_down(hp: np.ndarray, start: int, pos: int) -> None:
-    """CPython's ``heapq._siftdown`` on the rows of ``hp`` (tuples ``(-bound, piece, t0, t1)``)."""
-    n0, n1, n2, n3 = hp[pos, 0], hp[pos, 1], hp[pos, 2], hp[pos, 3]
-    while pos > start:
-        parent = (pos - 1) >> 1
-        if _key_lt(n0, n1, n2, n3, hp, parent):
-            hp[pos, 0], hp[pos, 1], hp[pos, 2], hp[pos, 3] = hp[parent, 0], hp[parent, 1], hp[parent, 2], hp[parent, 3]
-            pos = parent
-            continue
-        break
-    hp[pos, 0], hp[pos, 1], hp[pos, 2], hp[pos, 3] = n0, n1, n2, n3
-
-
-@numba.njit(cache=True)
-def _heap_push(hp: np.ndarray, n: int, k0: float, k1: float, k2: float, k3: float) -> np.ndarray:
-    """``heapq.heappush`` of ``(k0, k1, k2, k3)`` onto the ``n`` rows of ``hp`` (grown when full)."""
-    if n >= hp.shape[0]:
-        nh = np.empty((2 * hp.shape[0], 4))
-        for r in range(n):
-            nh[r, 0], nh[r, 1], nh[r, 2], nh[r, 3] = hp[r, 0], hp[r, 1], hp[r, 2], hp[r, 3]
-        hp = nh
-    hp[n, 0], hp[n, 1], hp[n, 2], hp[n, 3] = k0, k1, k2, k3
-    _sift_down(hp, 0, n)
-    return hp
-
-
-@numba.njit(cache=True)
-def _heap_pop(hp: np.ndarray, n: int) -> tuple[float, float, float, float]:
-    """``heapq.heappop`` from the ``n`` (> 0) rows of ``hp``: the smallest row, by CPython's
-    algorithm (``_siftup``, then ``_siftdown``), so rows leave in the order ``heapq`` gives."""
-    last = n - 1
-    r0, r1, r2, r3 = hp[0, 0], hp[0, 1], hp[0, 2], hp[0, 3]
-    if last == 0:
-        return r0, r1, r2, r3
-    hp[0, 0], hp[0, 1], hp[0, 2], hp[0, 3] = hp[last, 0], hp[last, 1], hp[last, 2], hp[last, 3]
-    # _siftup(heap, 0) over the `last` rows left
-    pos = 0
-    n0, n1, n2, n3 = hp[0, 0], hp[0, 1], hp[0, 2], hp[0, 3]
-    child = 1
-    while child < last:
-        right = child + 1
-        if right < last and not _key_lt(hp[child, 0], hp[child, 1], hp[child, 2], hp[child, 3], hp, right):
-            child = right
-        hp[pos, 0], hp[pos, 1], hp[pos, 2], hp[pos, 3] = hp[child, 0], hp[child, 1], hp[child, 2], hp[child, 3]
-        pos = child
-        child = 2 * pos + 1
-    hp[pos, 0], hp[pos, 1], hp[pos, 2], hp[pos, 3] = n0, n1, n2, n3
-    _sift_down(hp, 0, pos)
-    return r0, r1, r2, r3
 
 
 @numba.njit(cache=True)
@@ -265,12 +218,10 @@ def _max_deviation_kernel(ctrl: np.ndarray, poly: np.ndarray, tol: float) -> flo
     """``max_t dist(P(t), poly)`` over all pieces, attained and at most ``tol`` below the
     true maximum (best-first branch and bound, see :attr:`ShapeMetrics.max_deviation`).
 
-    The intervals wait in an array heap of rows ``(-bound, piece, t0, t1)``, pushed and popped by
-    CPython's ``heapq`` algorithm with Python's tuple order, so they leave in the order a
-    ``heapq`` of those tuples gives. Halving ``[t0, t1]`` at ``tm`` evaluates the distances of the
-    five points ``P(t0)``, ``P[t0, tm]``, ``P(tm)``, ``P[tm, t1]``, ``P(t1)`` to each near segment
-    once (two :func:`_subarc` calls would take six, ``P(tm)`` twice): the same values, the same
-    bounds; ``f(t0)`` and ``f(t1)`` are in ``best`` already (they were when the interval was made).
+    Halving ``[t0, t1]`` at ``tm`` evaluates the distances of the five points ``P(t0)``,
+    ``P[t0, tm]``, ``P(tm)``, ``P[tm, t1]``, ``P(t1)`` to each near segment once (two
+    :func:`_subarc` calls would take six, ``P(tm)`` twice): the same values, the same bounds;
+    ``f(t0)`` and ``f(t1)`` are in ``best`` already (they were when the interval was made).
     """
     best = 0.0
     n = ctrl.shape[0]
@@ -278,24 +229,20 @@ def _max_deviation_kernel(ctrl: np.ndarray, poly: np.ndarray, tol: float) -> flo
     nseg = max(k - 1, 1)
     near = np.empty((n, nseg), dtype=np.int64)  # per piece, the segments that matter on its sub-arcs
     nnear = np.empty(n, dtype=np.int64)
-    g2 = np.empty(nseg)
-    hp = np.empty((max(2 * n, 16), 4))
-    hn = 0
-    j0 = 0
+    heap = [(-np.inf, 0, 0.0, 0.0)]  # (-bound, piece, t0, t1); numba types the list by its first item
+    heap.pop()
+    seg = _segments(poly)
     for i in range(n):
-        fa, fb, ub, nnear[i], j0 = _piece_bound(ctrl, i, poly, j0, g2, near[i])
+        fa, fb, ub, nnear[i] = _piece_bound(ctrl, i, poly, seg, near[i])
         best = max(best, fa, fb)
-        hp = _heap_push(hp, hn, -ub, float(i), 0.0, 1.0)
-        hn += 1
-    while hn > 0:
-        neg, fi, t0, t1 = _heap_pop(hp, hn)
-        hn -= 1
+        heapq.heappush(heap, (-ub, i, 0.0, 1.0))
+    while heap:
+        neg, i, t0, t1 = heapq.heappop(heap)
         if -neg <= best + tol:
             break  # every interval left is bounded by this one
         tm = 0.5 * (t0 + t1)
         if not t0 < tm < t1:
             continue  # t0, t1 adjacent floats: the sub-arc is a point up to rounding, its f counted
-        i = int(fi)
         ax, ay = _blossom(ctrl, i, t0, t0)
         m1x, m1y = _blossom(ctrl, i, t0, tm)
         px, py = _blossom(ctrl, i, tm, tm)
@@ -304,21 +251,17 @@ def _max_deviation_kernel(ctrl: np.ndarray, poly: np.ndarray, tol: float) -> flo
         fm = ub1 = ub2 = np.inf
         for q in range(nnear[i]):
             j = near[i, q]
-            sx, sy = poly[j, 0], poly[j, 1]
-            ex, ey = poly[min(j + 1, k - 1), 0] - sx, poly[min(j + 1, k - 1), 1] - sy
-            L2 = ex * ex + ey * ey
-            dm = _seg_d2(px, py, sx, sy, ex, ey, L2)
+            dm = _seg_d2(px, py, seg, j)
             fm = min(fm, dm)
-            ub1 = min(ub1, max(max(_seg_d2(ax, ay, sx, sy, ex, ey, L2), _seg_d2(m1x, m1y, sx, sy, ex, ey, L2)), dm))
-            ub2 = min(ub2, max(max(dm, _seg_d2(m2x, m2y, sx, sy, ex, ey, L2)), _seg_d2(bx, by, sx, sy, ex, ey, L2)))
+            ub1 = min(ub1, max(max(_seg_d2(ax, ay, seg, j), _seg_d2(m1x, m1y, seg, j)), dm))
+            ub2 = min(ub2, max(max(dm, _seg_d2(m2x, m2y, seg, j)), _seg_d2(bx, by, seg, j)))
         best = max(best, np.sqrt(fm))
-        ub1, ub2 = np.sqrt(ub1), np.sqrt(ub2)
+        ub1 = np.sqrt(ub1)
+        ub2 = np.sqrt(ub2)
         if ub1 > best + tol:
-            hp = _heap_push(hp, hn, -ub1, fi, t0, tm)
-            hn += 1
+            heapq.heappush(heap, (-ub1, i, t0, tm))
         if ub2 > best + tol:
-            hp = _heap_push(hp, hn, -ub2, fi, tm, t1)
-            hn += 1
+            heapq.heappush(heap, (-ub2, i, tm, t1))
     return best
 
 

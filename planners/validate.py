@@ -661,36 +661,27 @@ def _clearance_kernel(power: np.ndarray, forb: np.ndarray) -> float:
                             best = d
     if best <= 0.0:
         return 0.0
-    # Best first: each round collects, over every part, the forbidden squares within Chebyshev
-    # distance r of the part's box that its bounds do not rule out, with the largest of those
-    # bounds, then computes the exact distances in the order of the bounds, up to the first
-    # bound beyond the minimum so far (the others are farther still). Nearest first, the
-    # minimum is found early and fewer exact distances are needed; which are computed changes
-    # no minimum, as every square left out is bounded beyond it.
-    cand = np.empty((32, 4))  # (part, col, row, bound)
-    r_prev = -1.0
-    r = min(2.0, best)
-    while True:
-        nc = 0
-        for q in range(npart):
-            p = int(parts[q, 0])
-            s0, s1 = parts[q, 1], parts[q, 2]
-            ax, ay = power[p, 0, 0], power[p, 0, 1]
-            bx, by = power[p, 1, 0], power[p, 1, 1]
-            cx, cy = power[p, 2, 0], power[p, 2, 1]
-            x0, x1 = _f(ax, bx, cx, s0), _f(ax, bx, cx, s1)
-            y0, y1 = _f(ay, by, cy, s0), _f(ay, by, cy, s1)
-            xmin, xmax = min(x0, x1), max(x0, x1)
-            ymin, ymax = min(y0, y1), max(y0, y1)
-            # max |P(t) - chord(t)| = |C| h²/4 (a bound: no need of hypot's last bit)
-            sag = 0.25 * np.sqrt(cx * cx + cy * cy) * (s1 - s0) * (s1 - s0)
-            if sag > 0.0:  # the quarters of a curved part, each within sag/16 of its own chord
-                for m in range(5):
-                    t = s0 + 0.25 * m * (s1 - s0) if 0 < m < 4 else (s0 if m == 0 else s1)
-                    quarter[m, 0], quarter[m, 1] = _f(ax, bx, cx, t), _f(ay, by, cy, t)
+    for q in range(npart):
+        p = int(parts[q, 0])
+        s0, s1 = parts[q, 1], parts[q, 2]
+        ax, ay = power[p, 0, 0], power[p, 0, 1]
+        bx, by = power[p, 1, 0], power[p, 1, 1]
+        cx, cy = power[p, 2, 0], power[p, 2, 1]
+        x0, x1 = _f(ax, bx, cx, s0), _f(ax, bx, cx, s1)
+        y0, y1 = _f(ay, by, cy, s0), _f(ay, by, cy, s1)
+        xmin, xmax = min(x0, x1), max(x0, x1)
+        ymin, ymax = min(y0, y1), max(y0, y1)
+        # max |P(t) - chord(t)| = |C| h²/4 (a bound: no need of hypot's last bit)
+        sag = 0.25 * np.sqrt(cx * cx + cy * cy) * (s1 - s0) * (s1 - s0)
+        if sag > 0.0:  # the quarters of a curved part, each within sag/16 of its own chord
+            for m in range(5):
+                t = s0 + 0.25 * m * (s1 - s0) if 0 < m < 4 else (s0 if m == 0 else s1)
+                quarter[m, 0], quarter[m, 1] = _f(ax, bx, cx, t), _f(ay, by, cy, t)
+        r = min(2.0, best)
+        while True:
             # squares within Chebyshev distance r of the part (a superset of the Euclidean r-ball)
             c_lo, c_hi = _columns(x0, x1, r, w)
-            r_lo, r_hi = _columns(y0, y1, r, h)
+            r_lo, r_hi = _columns(y0, y1, r, h)  # the rows of the box: those of every column's visit
             for col in range(c_lo, c_hi + 1):
                 for row in range(r_lo, r_hi + 1):
                     if not forb[row, col]:
@@ -699,50 +690,25 @@ def _clearance_kernel(power: np.ndarray, forb: np.ndarray) -> float:
                     gy = max(0.0, max((row - 0.5) - ymax, ymin - (row + 0.5)))
                     if gx * gx + gy * gy >= best * best:
                         continue
-                    if max(gx, gy) < r_prev - 1e-9:
-                        continue  # seen in the round before
-                    # the part lies within `sag` of its chord, and its quarters within sag/16 of
-                    # theirs: a square that far beyond best is skipped (the margin dwarfs rounding)
-                    lb = max(np.sqrt(gx * gx + gy * gy), _segment_box_dist(x0, y0, x1, y1, col, row) - sag)
-                    if lb > best + 1e-9:
+                    # the part lies within `sag` of its chord: a square that far beyond best from
+                    # the chord is skipped (the margin dwarfs rounding, so the minimum is the same)
+                    if _segment_box_dist(x0, y0, x1, y1, col, row) - sag > best + 1e-9:
                         continue
-                    if sag > 0.0:
-                        ql = np.inf
+                    if sag > 0.0:  # the same test for the quarters: a tighter bound where the part bends
+                        lb = np.inf
                         for m in range(4):
-                            ql = min(ql, _segment_box_dist(quarter[m, 0], quarter[m, 1], quarter[m + 1, 0],
+                            lb = min(lb, _segment_box_dist(quarter[m, 0], quarter[m, 1], quarter[m + 1, 0],
                                                            quarter[m + 1, 1], col, row))
-                        lb = max(lb, ql - 0.0625 * sag)
-                        if lb > best + 1e-9:
+                        if lb - 0.0625 * sag > best + 1e-9:
                             continue
-                    if nc >= cand.shape[0]:
-                        grown = np.empty((2 * cand.shape[0], 4))
-                        for e in range(nc):
-                            grown[e, 0], grown[e, 1], grown[e, 2], grown[e, 3] = (cand[e, 0], cand[e, 1],
-                                                                                   cand[e, 2], cand[e, 3])
-                        cand = grown
-                    cand[nc, 0], cand[nc, 1], cand[nc, 2], cand[nc, 3] = q, col, row, lb
-                    nc += 1
-        left = nc
-        while left > 0:
-            k = 0
-            for e in range(1, left):
-                if cand[e, 3] < cand[k, 3]:
-                    k = e
-            if cand[k, 3] > best + 1e-9:
-                break  # every square left is bounded beyond the minimum
-            q, col, row = int(cand[k, 0]), int(cand[k, 1]), int(cand[k, 2])
-            left -= 1
-            cand[k, 0], cand[k, 1], cand[k, 2], cand[k, 3] = cand[left, 0], cand[left, 1], cand[left, 2], cand[left, 3]
-            p = int(parts[q, 0])
-            d = _part_square_dist(power[p, 0, 0], power[p, 0, 1], power[p, 1, 0], power[p, 1, 1], power[p, 2, 0],
-                                  power[p, 2, 1], parts[q, 1], parts[q, 2], col, row, roots)
-            if d < best:
-                best = d
-                if best <= 0.0:
-                    return 0.0
-        if best <= r:
-            break
-        r_prev, r = r, min(2.0 * r, best)
+                    d = _part_square_dist(ax, ay, bx, by, cx, cy, s0, s1, col, row, roots)
+                    if d < best:
+                        best = d
+                        if best <= 0.0:
+                            return 0.0
+            if best <= r:
+                break
+            r = min(2.0 * r, best)
     return best
 
 

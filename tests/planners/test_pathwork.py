@@ -17,9 +17,7 @@ import pytest
 from planners.bezier import DEFAULT_SMOOTHINGS, Trajectory
 from planners.campaign_items import CampaignConfig, environment_for, items
 from planners.grid import BLOCKED, BUFFER, Environment
-import numba
-
-from planners.metrics import (CONTINUITY_TOLERANCE, _heap_pop, _heap_push, _max_deviation_kernel, _piece_bound, _subarc,
+from planners.metrics import (CONTINUITY_TOLERANCE, _max_deviation_kernel, _piece_bound, _segments, _subarc,
                               shape_metrics)
 from planners.pathwork import PathWork
 from planners.run import make_run
@@ -247,59 +245,6 @@ def test_max_deviation_looks_at_the_segments_that_matter(k):
         assert _max_deviation_kernel(traj._ctrl, poly, 1e-10) == _max_deviation_brute(traj._ctrl, poly, 1e-10)
 
 
-@numba.njit
-def _numba_heapq_pops(ops, keys):
-    """The pops of numba's ``heapq`` on a list of ``(-bound, piece, t0, t1)`` tuples, the old
-    max-deviation kernel's heap: ``ops[s]`` 1 pushes ``keys[s]``, 0 pops (into the result)."""
-    heap = [(-np.inf, 0, 0.0, 0.0)]
-    heap.pop()
-    out = np.empty((ops.shape[0], 4))
-    n = 0
-    for s in range(ops.shape[0]):
-        if ops[s] == 1:
-            heapq.heappush(heap, (keys[s, 0], int(keys[s, 1]), keys[s, 2], keys[s, 3]))
-        elif heap:
-            a, b, c, d = heapq.heappop(heap)
-            out[n, 0], out[n, 1], out[n, 2], out[n, 3] = a, b, c, d
-            n += 1
-    return out[:n]
-
-
-@numba.njit
-def _array_heap_pops(ops, keys):
-    """The same operations on :func:`planners.metrics._heap_push` / ``_heap_pop``."""
-    hp = np.empty((2, 4))  # small: it must grow
-    hn = 0
-    out = np.empty((ops.shape[0], 4))
-    n = 0
-    for s in range(ops.shape[0]):
-        if ops[s] == 1:
-            hp = _heap_push(hp, hn, keys[s, 0], keys[s, 1], keys[s, 2], keys[s, 3])
-            hn += 1
-        elif hn > 0:
-            out[n, 0], out[n, 1], out[n, 2], out[n, 3] = _heap_pop(hp, hn)
-            hn -= 1
-            n += 1
-    return out[:n]
-
-
-@pytest.mark.parametrize("seed", range(6))
-def test_array_heap_pops_in_the_order_of_heapq_on_tuples(seed):
-    # many ties in every field, so the order depends on all four and on the sift algorithm; nan
-    # bounds (which compare false both ways) make the order depend on the algorithm alone
-    rng = np.random.default_rng(seed)
-    m = 400
-    keys = np.column_stack([rng.choice([-np.inf, -3.0, -2.0, -1.0, -0.5, np.nan] if seed >= 4 else
-                                       [-np.inf, -3.0, -2.0, -1.0, -0.5], m),
-                            rng.integers(0, 3, m).astype(float), rng.choice([0.0, 0.25, 0.5], m),
-                            rng.choice([0.5, 0.75, 1.0], m)])
-    ops = (rng.random(m) < 0.6).astype(np.int64)
-    ops[-60:] = 0  # drain
-    want, got = _numba_heapq_pops(ops, keys), _array_heap_pops(ops, keys)
-    assert want.shape == got.shape and want.shape[0] > 100
-    assert want.tobytes() == got.tobytes()
-
-
 @pytest.mark.parametrize("seed", range(4))
 def test_piece_bound_is_the_bound_over_every_segment_and_keeps_what_sub_arcs_need(seed):
     rng = np.random.default_rng(seed)
@@ -310,16 +255,14 @@ def test_piece_bound_is_the_bound_over_every_segment_and_keeps_what_sub_arcs_nee
         ctrl[i] = a + rng.normal(0, 2.0 if i % 2 else 0.05, (3, 2))
     nseg = len(poly) - 1
     every = np.arange(nseg)
-    g2, near = np.empty(nseg), np.empty(nseg, dtype=np.int64)
+    near = np.empty(nseg, dtype=np.int64)
     for i in range(8):
-        want = _subarc(ctrl, i, 0.0, 1.0, poly, every, nseg)
-        for j0 in (0, 5, nseg - 1):  # where the search starts changes nothing
-            fa, fb, ub, m, jb = _piece_bound(ctrl, i, poly, j0, g2, near)
-            assert (fa, fb, ub) == want
-            assert 0 <= jb < nseg and m >= 1
-            for t0, t1 in rng.random((20, 2)):
-                lo, hi = min(t0, t1), max(t0, t1)
-                assert _subarc(ctrl, i, lo, hi, poly, near[:m].copy(), m) == _subarc(ctrl, i, lo, hi, poly, every, nseg)
+        fa, fb, ub, m = _piece_bound(ctrl, i, poly, _segments(poly), near)
+        assert (fa, fb, ub) == _subarc(ctrl, i, 0.0, 1.0, poly, every, nseg)
+        assert m >= 1 and np.all(np.diff(near[:m]) > 0)
+        for t0, t1 in rng.random((20, 2)):
+            lo, hi = min(t0, t1), max(t0, t1)
+            assert _subarc(ctrl, i, lo, hi, poly, near[:m].copy(), m) == _subarc(ctrl, i, lo, hi, poly, every, nseg)
 
 
 def _random_curve(rng, lo: float, hi: float) -> np.ndarray:
