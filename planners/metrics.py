@@ -83,7 +83,7 @@ def _hull_bound(ax: float, ay: float, mx: float, my: float, bx: float, by: float
     vertices ``v``, where ``d_j`` is the distance to segment ``j`` of ``poly`` and
     ``f = min_j d_j`` the distance to the polyline; ``j`` runs over ``segs[:ns]``, which must
     hold every segment that can attain one of the three minima (all of them, or
-    :func:`_near_segments`)."""
+    :func:`_piece_bound`'s near set)."""
     k = poly.shape[0]
     fa = fb = ub = np.inf
     for q in range(ns):
@@ -140,7 +140,7 @@ def _piece_bound(ctrl: np.ndarray, i: int, poly: np.ndarray, seg: np.ndarray,
     far cannot attain them and is not evaluated, so the minima are those over every segment, to
     the bit. A sub-arc's control triangle lies in the piece's, so its three minima are at most
     ``ub``, and a segment farther than ``ub`` from the box attains none (with the same margin):
-    the others are ``out``. ``seg``: :func:`_segments` of ``poly``.
+    the others are ``out``. ``seg[j]``: segment ``j``'s start, vector and squared length.
     """
     x_lo = min(ctrl[i, 0, 0], min(ctrl[i, 1, 0], ctrl[i, 2, 0]))
     x_hi = max(ctrl[i, 0, 0], max(ctrl[i, 1, 0], ctrl[i, 2, 0]))
@@ -173,7 +173,7 @@ def _piece_bound(ctrl: np.ndarray, i: int, poly: np.ndarray, seg: np.ndarray,
     ub = np.sqrt(ub)
     lim = ub * (1.0 + 1e-9)
     n = 0
-    for q in range(m):  # the near segments, by the final ub (what _near_segments kept)
+    for q in range(m):  # the near segments, by the final ub
         j = out[q]
         e = min(j + 1, k - 1)
         gx = max(0.0, max(min(poly[j, 0], poly[e, 0]) - x_hi, x_lo - max(poly[j, 0], poly[e, 0])) - slack)
@@ -185,25 +185,9 @@ def _piece_bound(ctrl: np.ndarray, i: int, poly: np.ndarray, seg: np.ndarray,
 
 
 @numba.njit(cache=True)
-def _segments(poly: np.ndarray) -> np.ndarray:
-    """Per segment ``j`` of ``poly``: its start ``s``, its vector ``e`` and ``|e|²``, the values
-    :func:`_hull_bound` computes per segment."""
-    k = poly.shape[0]
-    seg = np.empty((max(k - 1, 1), 5))
-    for j in range(seg.shape[0]):
-        e = min(j + 1, k - 1)
-        seg[j, 0] = poly[j, 0]
-        seg[j, 1] = poly[j, 1]
-        seg[j, 2] = poly[e, 0] - poly[j, 0]
-        seg[j, 3] = poly[e, 1] - poly[j, 1]
-        seg[j, 4] = seg[j, 2] * seg[j, 2] + seg[j, 3] * seg[j, 3]
-    return seg
-
-
-@numba.njit(cache=True)
 def _seg_d2(px: float, py: float, seg: np.ndarray, j: int) -> float:
-    """Squared distance from ``(px, py)`` to segment ``j`` of :func:`_segments`, the very
-    operations of :func:`_hull_bound`."""
+    """Squared distance from ``(px, py)`` to segment ``j`` of ``seg`` (start, vector, squared
+    length), the very operations of :func:`_hull_bound`."""
     sx, sy, ex, ey, L2 = seg[j, 0], seg[j, 1], seg[j, 2], seg[j, 3], seg[j, 4]
     u = 0.0
     if L2 > 0.0:
@@ -231,7 +215,14 @@ def _max_deviation_kernel(ctrl: np.ndarray, poly: np.ndarray, tol: float) -> flo
     nnear = np.empty(n, dtype=np.int64)
     heap = [(-np.inf, 0, 0.0, 0.0)]  # (-bound, piece, t0, t1); numba types the list by its first item
     heap.pop()
-    seg = _segments(poly)
+    seg = np.empty((nseg, 5))  # per segment: start, vector, squared length (as _hull_bound computes them)
+    for j in range(nseg):
+        e = min(j + 1, k - 1)
+        seg[j, 0] = poly[j, 0]
+        seg[j, 1] = poly[j, 1]
+        seg[j, 2] = poly[e, 0] - poly[j, 0]
+        seg[j, 3] = poly[e, 1] - poly[j, 1]
+        seg[j, 4] = seg[j, 2] * seg[j, 2] + seg[j, 3] * seg[j, 3]
     for i in range(n):
         fa, fb, ub, nnear[i] = _piece_bound(ctrl, i, poly, seg, near[i])
         best = max(best, fa, fb)

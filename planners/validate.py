@@ -673,10 +673,11 @@ def _clearance_kernel(power: np.ndarray, forb: np.ndarray) -> float:
         ymin, ymax = min(y0, y1), max(y0, y1)
         # max |P(t) - chord(t)| = |C| h²/4 (a bound: no need of hypot's last bit)
         sag = 0.25 * np.sqrt(cx * cx + cy * cy) * (s1 - s0) * (s1 - s0)
-        if sag > 0.0:  # the quarters of a curved part, each within sag/16 of its own chord
-            for m in range(5):
-                t = s0 + 0.25 * m * (s1 - s0) if 0 < m < 4 else (s0 if m == 0 else s1)
-                quarter[m, 0], quarter[m, 1] = _f(ax, bx, cx, t), _f(ay, by, cy, t)
+        if sag > 0.0:  # the quarters of a curved part, each within sag/16 of its own chord (the last
+            for m in range(5):  # point may miss s1 by a rounding, far inside the margins)
+                t = s0 + 0.25 * m * (s1 - s0)
+                quarter[m, 0] = _f(ax, bx, cx, t)
+                quarter[m, 1] = _f(ay, by, cy, t)
         r = min(2.0, best)
         while True:
             # squares within Chebyshev distance r of the part (a superset of the Euclidean r-ball)

@@ -17,8 +17,7 @@ import pytest
 from planners.bezier import DEFAULT_SMOOTHINGS, Trajectory
 from planners.campaign_items import CampaignConfig, environment_for, items
 from planners.grid import BLOCKED, BUFFER, Environment
-from planners.metrics import (CONTINUITY_TOLERANCE, _max_deviation_kernel, _piece_bound, _segments, _subarc,
-                              shape_metrics)
+from planners.metrics import CONTINUITY_TOLERANCE, _max_deviation_kernel, _piece_bound, _subarc, shape_metrics
 from planners.pathwork import PathWork
 from planners.run import make_run
 from planners.search import plan
@@ -256,8 +255,10 @@ def test_piece_bound_is_the_bound_over_every_segment_and_keeps_what_sub_arcs_nee
     nseg = len(poly) - 1
     every = np.arange(nseg)
     near = np.empty(nseg, dtype=np.int64)
+    seg = np.column_stack([poly[:-1], np.diff(poly, axis=0)])
+    seg = np.column_stack([seg, seg[:, 2] ** 2 + seg[:, 3] ** 2])
     for i in range(8):
-        fa, fb, ub, m = _piece_bound(ctrl, i, poly, _segments(poly), near)
+        fa, fb, ub, m = _piece_bound(ctrl, i, poly, seg, near)
         assert (fa, fb, ub) == _subarc(ctrl, i, 0.0, 1.0, poly, every, nseg)
         assert m >= 1 and np.all(np.diff(near[:m]) > 0)
         for t0, t1 in rng.random((20, 2)):
