@@ -85,7 +85,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     if not getattr(args, "_run", None):
         parser.print_help(sys.stderr)
         return EXIT_USAGE
-    from planners.errors import PlanningError
+    from planners.errors import PlanningError, caused_by_interrupt
     from uavlog.errors import ArchiveError
 
     try:
@@ -107,6 +107,11 @@ def main(argv: Sequence[str] | None = None) -> int:
         print(f"uavplan {args.command}: error: out of memory (the input is too large for this machine)", file=sys.stderr)
         return EXIT_USAGE
     except KeyboardInterrupt:
+        print(f"uavplan {args.command}: interrupted", file=sys.stderr)
+        return EXIT_INTERRUPTED
+    except SystemError as exc:  # Ctrl-C inside a compiled kernel surfaces as one (planners.errors.caused_by_interrupt)
+        if not caused_by_interrupt(exc):
+            raise
         print(f"uavplan {args.command}: interrupted", file=sys.stderr)
         return EXIT_INTERRUPTED
     return int(code or 0)

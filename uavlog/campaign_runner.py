@@ -21,6 +21,7 @@ from pathlib import Path
 from typing import Any, Callable, Iterator
 
 from planners.campaign_items import CampaignConfig, CampaignItem, compute_item, items
+from planners.errors import caused_by_interrupt
 
 from .archive import encode_run
 from .flights import encode_flight
@@ -274,9 +275,9 @@ def run_campaign(
                 if progress is not None:
                     progress(prog)
         except Exception as exc:
-            if isinstance(exc.__cause__, KeyboardInterrupt):
+            if caused_by_interrupt(exc):
                 # Ctrl-C inside a compiled kernel (one worker: the runs are computed here) reaches Python as a
-                # SystemError ("returned a result with an exception set") caused by the interrupt: an interrupt
+                # SystemError ("returned a result with an exception set"), the interrupt down its chain
                 raise KeyboardInterrupt from None
             raise CampaignError(f"campaign stopped after {prog.done} of {prog.total} runs: {exc}; "
                                 f"the archive {path} keeps every whole run (run_campaign(..., resume=True) "

@@ -51,3 +51,24 @@ def test_a_closed_stdout_ends_quietly_with_0(tmp_path):
 def test_exit_codes_are_the_documented_ones(name, code):
     assert getattr(errors, name) == code
     assert f"| {code} |" in (ROOT / "docs" / "tools.md").read_text()
+
+
+def test_ctrl_c_inside_a_kernel_is_reported_as_an_interrupt_not_a_traceback(monkeypatch, capsys):
+    """Ctrl-C in a compiled kernel surfaces as a SystemError with the interrupt down its chain
+    (tests/uavlog/test_campaign.py has the chain as it was seen): exit 130 and one line, as for a
+    plain KeyboardInterrupt; a SystemError of any other cause still propagates."""
+    from tests.uavlog.test_campaign import _kernel_interrupt
+
+    def run(args):
+        raise _kernel_interrupt()
+
+    monkeypatch.setattr(tools.cli.plan_cmd, "run", run)
+    assert tools.cli.main(["plan", "--no-record"]) == tools.cli.EXIT_INTERRUPTED == 130
+    assert capsys.readouterr().err == "uavplan plan: interrupted\n"
+
+    def fails(args):
+        raise SystemError("something else")
+
+    monkeypatch.setattr(tools.cli.plan_cmd, "run", fails)
+    with pytest.raises(SystemError, match="something else"):
+        tools.cli.main(["plan", "--no-record"])

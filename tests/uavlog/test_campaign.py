@@ -234,3 +234,59 @@ def test_the_archive_holds_approach_driver_pairs(tmp_path):
             assert [(a.trajectory.approach, a.trajectory.driver, a.trajectory.label) for a in run.approaches] == [
                 ("bezier2", None, "bezier2"), ("adaptive_corner", "exact", "adaptive_corner_exact"),
                 ("adaptive", "rounding", "adaptive")]
+
+
+def _kernel_interrupt() -> SystemError:
+    """The exception Ctrl-C inside a compiled kernel was seen to raise (a one-worker campaign at
+    400×400, interrupted in ``_judge_kernel``): SystemError from SystemError, three deep, from numba's
+    own calls back into Python, with the KeyboardInterrupt at the bottom of the chain."""
+    try:
+        try:
+            try:
+                try:
+                    raise KeyboardInterrupt
+                except KeyboardInterrupt as ki:
+                    raise SystemError("<function _numba_unpickle> returned a result with an exception set") from ki
+            except SystemError as e1:
+                raise SystemError("<function _numba_unpickle> returned a result with an exception set") from e1
+        except SystemError as e2:
+            raise SystemError("CPUDispatcher(<function _judge_kernel>) returned a result with an exception set") from e2
+    except SystemError as e3:
+        return e3
+
+
+def test_interrupt_deep_in_a_kernel_is_an_interrupt_and_keeps_every_whole_run(tmp_path, monkeypatch):
+    """The chain above: before, only a KeyboardInterrupt as the direct cause was seen as one, and
+    this chain stopped the campaign as an error (exit 2, "campaign stopped after ...")."""
+    import uavlog.campaign_runner as cr
+    from planners.errors import caused_by_interrupt
+
+    assert caused_by_interrupt(_kernel_interrupt())
+    assert caused_by_interrupt(KeyboardInterrupt())
+    try:  # an error raised while the interrupt was being handled: the interrupt is its context, not its cause
+        try:
+            raise KeyboardInterrupt
+        except KeyboardInterrupt:
+            raise SystemError("returned a result with an exception set")
+    except SystemError as implicit:
+        assert implicit.__cause__ is None and caused_by_interrupt(implicit)
+    assert not caused_by_interrupt(SystemError("returned a result with an exception set"))  # no interrupt in it
+    looped = SystemError("a")
+    looped.__context__ = SystemError("b")
+    looped.__context__.__context__ = looped  # a cycle ends the walk
+    assert not caused_by_interrupt(looped)
+
+    real, calls = cr.compute_encoded, []
+
+    def interrupted_third(config, item, view=False):
+        calls.append(item)
+        if len(calls) == 3:
+            raise _kernel_interrupt()
+        return real(config, item, view)
+
+    monkeypatch.setattr(cr, "compute_encoded", interrupted_third)
+    out = tmp_path / "c.mcap"
+    with pytest.raises(KeyboardInterrupt):
+        run_campaign(CampaignConfig(seed=3, sizes=(12,), envs=5), out, workers=1)
+    assert len(list(read_runs(out))) == 2  # the two runs before the interrupt, closed whole
+    assert check_archive(out).ok
