@@ -36,16 +36,23 @@ from planners.campaign_items import CampaignConfig, compute_item, items
 ROOT = Path(__file__).resolve().parents[1]
 
 
-def load_uavlog(rev: str, tmp: Path):
-    """The ``uavlog`` package of git revision ``rev``, importable as ``uavlog_<rev>``."""
-    name = f"uavlog_{rev.replace('-', '_').replace('.', '_')}"
-    dest = tmp / "old"
+def load_package(rev: str, tmp: Path, package: str):
+    """The package ``package`` (``uavlog``, ``planners``) of git revision ``rev``, extracted under ``tmp``
+    and imported as ``<package>_<rev>``."""
+    name = f"{package}_" + "".join(c if c.isalnum() else "_" for c in rev)
+    dest = tmp / f"old_{package}"
     dest.mkdir()
-    tar = subprocess.run(["git", "-C", str(ROOT), "archive", rev, "uavlog"], check=True, capture_output=True).stdout
+    tar = subprocess.run(["git", "-C", str(ROOT), "archive", rev, package], check=True, capture_output=True).stdout
     subprocess.run(["tar", "-x", "-C", str(dest)], input=tar, check=True)
-    (dest / "uavlog").rename(dest / name)
+    (dest / package).rename(dest / name)
     sys.path.insert(0, str(dest))
-    return importlib.import_module(f"{name}.archive"), name
+    return importlib.import_module(name)
+
+
+def load_uavlog(rev: str, tmp: Path):
+    """The ``uavlog`` package of git revision ``rev``, importable as ``uavlog_<rev>``: its archive module, its name."""
+    pkg = load_package(rev, tmp, "uavlog")
+    return importlib.import_module(f"{pkg.__name__}.archive"), pkg.__name__
 
 
 def runs_of(envs: int) -> dict[str, list]:

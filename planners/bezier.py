@@ -288,31 +288,32 @@ class _Built(NamedTuple):
 _NO_FRACTIONS = readonly(np.zeros(0, dtype=np.float64))
 
 
-def _construct(path: np.ndarray, F: np.ndarray, counts: np.ndarray) -> _Built:
-    """:func:`construct` of a C-contiguous int64 path and flat fractions (``counts[s]`` for segment ``s``)."""
+def _construct(path: np.ndarray, F: np.ndarray, counts: np.ndarray, fractions: tuple | None = None) -> _Built:
+    """:func:`construct` of a C-contiguous int64 path and flat fractions (``counts[s]`` for segment ``s``).
+
+    ``F`` becomes the (read-only) base of the used fractions: the caller hands it over.
+    ``fractions``: the per-segment fractions the construction uses, when the caller knows them
+    already (a plain approach's rule: the same values as the views of ``F`` made here otherwise).
+    """
     err, seg, fl, ints, m, n = _construct_kernel(path, F, counts)
-    if err == 1:
-        o = int(counts[:seg].sum())
-        raise PlanningError(f"fractions: segment {seg} needs strictly increasing values in (0, 1), "
-                            f"got {F[o:o + counts[seg]].tolist()}")
-    if err == 2:
+    if err:
+        if err == 1:
+            o = int(counts[:seg].sum())
+            raise PlanningError(f"fractions: segment {seg} needs strictly increasing values in (0, 1), "
+                                f"got {F[o:o + counts[seg]].tolist()}")
         raise PlanningError(f"fractions: interior segment {seg} needs at least one inserted point")
     fl.setflags(write=False)
     ints.setflags(write=False)
-    st = fl[:2 * m].reshape(m, 2)
-    ctrl = fl[2 * m:2 * m + 6 * n].reshape(n, 3, 2)
-    power = fl[2 * m + 6 * n:].reshape(n, 3, 2)
-    deg, corners = ints[n:2 * n], ints[2 * n:3 * n]
-    il = ints.tolist()
-    pieces = tuple([st[a:a + d + 1] for a, d in zip(il[:n], il[n:2 * n])])
     F.setflags(write=False)  # C-contiguous float64 already (the kernel took it)
-    used = il[3 * n:]
-    out = []
-    o = 0
-    for c in counts.tolist():
-        out.append(F[o:o + c] if c and used[o] else _NO_FRACTIONS)
-        o += c
-    return _Built(pieces, tuple(out), corners, ctrl, deg, power)
+    st = fl[:2 * m].reshape(m, 2)
+    e = 2 * m + 6 * n
+    il = ints.tolist()
+    n2, n3 = 2 * n, 3 * n
+    pieces = tuple([st[a:b] for a, b in zip(il[:n], il[n3:4 * n])])
+    if fractions is None:
+        k = (len(il) - 4 * n) // 2
+        fractions = tuple([F[a:b] if a < b else _NO_FRACTIONS for a, b in zip(il[4 * n:4 * n + k], il[4 * n + k:])])
+    return _Built(pieces, fractions, ints[n2:n3], fl[2 * m:e].reshape(n, 3, 2), ints[n:n2], fl[e:].reshape(n, 3, 2))
 
 
 def quadratic_arc_length(p0: np.ndarray, p1: np.ndarray, p2: np.ndarray) -> float:
@@ -471,15 +472,16 @@ class Trajectory(ValueEq):
 
     @classmethod
     def _built(cls, approach: str, path: np.ndarray, built: "_Built", *, iterations: int = 0,
-               converged: bool | None = None, history: tuple = (), driver: str | None = None) -> "Trajectory":
+               converged: bool | None = None, history: tuple = (), driver: str | None = None,
+               samples: tuple | None = None, lengths: np.ndarray | None = None) -> "Trajectory":
         """A trajectory from :func:`_construct`'s output, trusted: no conversions or checks
-        (``approach``/``driver`` canonical, ``path`` a read-only k×2 int64 array)."""
+        (``approach``/``driver`` canonical, ``path`` a read-only k×2 int64 array; ``samples`` and
+        ``lengths``, when given, what :meth:`_adopt_samples` kept for the same pieces)."""
         self = object.__new__(cls)
-        d = self.__dict__
-        d.update(approach=approach, path=path, pieces=built.pieces, fractions=built.fractions,
-                 iterations=int(iterations), converged=None if converged is None else bool(converged),
-                 history=tuple(history), driver=driver, _ctrl=built.ctrl, _deg=built.deg, _power=built.power,
-                 _samples=None, _lengths=None)
+        self.__dict__.update(approach=approach, path=path, pieces=built.pieces, fractions=built.fractions,
+                             iterations=int(iterations), converged=None if converged is None else bool(converged),
+                             history=tuple(history), driver=driver, _ctrl=built.ctrl, _deg=built.deg,
+                             _power=built.power, _samples=samples, _lengths=lengths)
         return self
 
     # ------------------------------------------------------------------ basics
@@ -581,13 +583,16 @@ class Trajectory(ValueEq):
     def _adopt_samples(self, fl: np.ndarray, idx: np.ndarray) -> np.ndarray:
         """Keep :func:`_sample_kernel`'s output ``(fl, idx)`` as the samples unless sampled already
         (then the same values); the sample points."""
-        if self._samples is None:  # type: ignore[attr-defined]
+        d = self.__dict__
+        if d["_samples"] is None:
             fl.setflags(write=False)
             idx.setflags(write=False)
-            n, m = self.n_pieces, len(idx)
-            object.__setattr__(self, "_samples", (fl[n:n + 2 * m].reshape(m, 2), idx, fl[n + 2 * m:]))
-            object.__setattr__(self, "_lengths", fl[:n])
-        return self._samples[0]  # type: ignore[attr-defined]
+            n, m = len(self.pieces), len(idx)
+            pts = fl[n:n + 2 * m].reshape(m, 2)
+            d["_samples"] = (pts, idx, fl[n + 2 * m:])
+            d["_lengths"] = fl[:n]
+            return pts
+        return d["_samples"][0]
 
     def sample(self) -> np.ndarray:
         """m×2 float64 sample points (read-only; rule in the module docstring)."""
@@ -699,9 +704,10 @@ def _construct_kernel(path: np.ndarray, F: np.ndarray, counts: np.ndarray):
     ``segment``, 2 for an interior segment without any, else 0; ``floats`` packs the ``m``
     stations (m×2), then ``ctrl`` and ``power`` (n×3×2 each, as :class:`Trajectory` keeps
     them) of the ``n`` pieces; ``ints`` packs per piece its first station, its degree and
-    its corner (the path index it turns at, -1 if linear), then per fraction of ``F``
-    whether it is used (piece ``i`` is ``stations[first_i : first_i + deg_i + 1]``). Two
-    arrays, because handing an array back to Python costs about a microsecond each.
+    its corner (the path index it turns at, -1 if linear) and its end ``first_i + deg_i + 1``
+    (piece ``i`` is ``stations[first_i : end_i]``), then per path segment the range of ``F``
+    it uses, ``[lo_s, hi_s)`` (empty when unused: a zero-length segment, a lone segment).
+    Two arrays, because handing an array back to Python costs about a microsecond each.
     """
     k = path.shape[0]
     nf = F.shape[0]
@@ -797,11 +803,12 @@ def _construct_kernel(path: np.ndarray, F: np.ndarray, counts: np.ndarray):
                 p1, p2 = st[a + 1, d], st[a + 2, d]
                 out[c], out[c + 2], out[c + 4] = p0, p1, p2
                 out[w], out[w + 2], out[w + 4] = p0, 2.0 * (p1 - p0), p0 - 2.0 * p1 + p2
-    ints = np.empty(3 * n + nf, dtype=np.int64)
+    ints = np.empty(4 * n + 2 * (k - 1), dtype=np.int64)
     for i in range(n):
-        ints[i], ints[n + i], ints[2 * n + i] = starts[i], degs[i], corners[i]
-    for f in range(nf):
-        ints[3 * n + f] = used[f]
+        ints[i], ints[n + i], ints[2 * n + i], ints[3 * n + i] = starts[i], degs[i], corners[i], starts[i] + degs[i] + 1
+    for s in range(k - 1):  # a segment's fractions are used all or none
+        ints[4 * n + s] = off[s]
+        ints[4 * n + k - 1 + s] = off[s] + counts[s] if counts[s] and used[off[s]] else off[s]
     return 0, -1, out, ints, nst, n
 
 

@@ -23,7 +23,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from .arrays import readonly
-from .bezier import Trajectory, _Built, _construct, as_path
+from .bezier import _HALF, _NO_FRACTIONS, _QUARTERS, Trajectory, _Built, _construct, as_path
 from .metrics import ShapeMetrics, _shape_metrics, shape_metrics
 from .validate import ExactValidator, Verdict, judge, rounding_verdicts
 
@@ -56,7 +56,11 @@ class PathWork:
 
     def __init__(self, env: "Environment | None", path: object, exact: ExactValidator | None = None) -> None:
         self.env = env
-        self.path = readonly(as_path(path))
+        if type(path) is np.ndarray and path.dtype == np.int64 and path.ndim == 2 and path.shape[0] \
+                and path.shape[1] == 2 and path.flags.c_contiguous and not path.flags.writeable:
+            self.path = path  # a search result's path: as_path and readonly would keep it as it is
+        else:
+            self.path = readonly(as_path(path))
         self._exact = exact
         self._source = path
         self._named: dict[object, _Built] = {}
@@ -65,8 +69,9 @@ class PathWork:
         self._poly: np.ndarray | None = None  # the path as float64, for the metrics
         pl = self.path.tolist()  # a few dozen waypoints: lists beat numpy's per-call cost
         keep = [i for i in range(1, len(pl)) if pl[i] != pl[i - 1]]  # waypoints that repeat no other
+        self._segs = [i - 1 for i in keep]
         #: Indices of the path's non-zero-length segments.
-        self.segments = readonly(np.array([i - 1 for i in keep], dtype=np.int64))
+        self.segments = readonly(np.array(self._segs, dtype=np.int64))
         #: Indices into ``path`` of the interior waypoints of its repeat-free version (the corners).
         self.corners = readonly(np.array(keep[:-1], dtype=np.int64))
 
@@ -81,11 +86,15 @@ class PathWork:
         """The pieces for flat fractions ``F`` (``counts[s]`` on path segment ``s``), constructed once."""
         F = np.ascontiguousarray(F, dtype=np.float64)
         counts = np.ascontiguousarray(counts, dtype=np.int64)
+        curve = self._curves.get(F.tobytes() + counts.tobytes())
+        return curve.built if curve is not None else self._new_curve(F.copy(), counts, None)
+
+    def _new_curve(self, F: np.ndarray, counts: np.ndarray, fractions: tuple | None) -> _Built:
+        """Construct the curve of ``F`` (handed over: fresh, C-contiguous float64) and ``counts`` (int64)."""
         key = F.tobytes() + counts.tobytes()
         curve = self._curves.get(key)
         if curve is None:
-            curve = _Curve(_construct(self.path, F.copy(), counts))
-            self._curves[key] = curve
+            curve = self._curves[key] = _Curve(_construct(self.path, F, counts, fractions))
             self._of_pieces[id(curve.built.pieces)] = curve
         return curve.built
 
@@ -97,17 +106,31 @@ class PathWork:
             built = self._named[key] = self.build(*fractions())
         return built
 
+    def plain(self, approach: str) -> _Built:
+        """The pieces of a fixed approach (:data:`planners.bezier.PLAIN_APPROACHES`), constructed once:
+        :func:`planners.bezier.flat_plain_fractions`' rule, laid out here with lists (the same arrays)."""
+        built = self._named.get(approach)
+        if built is None:
+            f = _HALF if approach in ("bezier1", "bezier3") else _QUARTERS
+            segs = self._segs
+            with_points = segs[1:-1] if approach in ("bezier1", "bezier2") else segs
+            counts = [0] * max(len(self.path) - 1, 0)
+            for s in with_points:
+                counts[s] = f.size
+            used = f if len(segs) > 1 else _NO_FRACTIONS  # a lone segment is one linear piece
+            fractions = tuple([used if c else _NO_FRACTIONS for c in counts])
+            built = self._named[approach] = self._new_curve(
+                np.array(f.tolist() * len(with_points), dtype=np.float64), np.array(counts, dtype=np.int64), fractions)
+        return built
+
     def is_path(self, path: object) -> bool:
         """Whether ``path`` is this work's path (the very object it was built from, or equal to it)."""
         return path is self._source or path is self.path or np.array_equal(as_path(path), self.path)
 
     def trajectory(self, approach: str, built: _Built, **kw) -> Trajectory:
         """A :class:`Trajectory` of this path on ``built`` (from :meth:`build`), sharing its samples."""
-        traj = Trajectory._built(approach, self.path, built, **kw)
         curve = self._of_pieces[id(built.pieces)]
-        if curve.samples is not None:
-            traj.__dict__.update(_samples=curve.samples, _lengths=curve.lengths)
-        return traj
+        return Trajectory._built(approach, self.path, built, samples=curve.samples, lengths=curve.lengths, **kw)
 
     def _curve(self, traj: Trajectory) -> _Curve | None:
         curve = self._of_pieces.get(id(traj.pieces))
@@ -156,10 +179,13 @@ class PathWork:
         curve = self._curve(traj)
         if curve is None:
             return shape_metrics(traj)
-        if curve.metrics is None:
-            if curve.samples is None:
-                curve.samples, curve.lengths = traj._sampled(), traj.arc_lengths()
-            if self._poly is None:
-                self._poly = self.path.astype(np.float64)
-            curve.metrics = _shape_metrics(traj, self._poly)
+        return curve.metrics if curve.metrics is not None else self._measured(curve, traj)
+
+    def _measured(self, curve: _Curve, traj: Trajectory) -> ShapeMetrics:
+        """``curve``'s metrics (one kernel call), ``traj`` a trajectory of it."""
+        if curve.samples is None:
+            curve.samples, curve.lengths = traj._sampled(), traj.arc_lengths()
+        if self._poly is None:
+            self._poly = self.path.astype(np.float64)
+        curve.metrics = _shape_metrics(traj, self._poly)
         return curve.metrics

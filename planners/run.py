@@ -157,22 +157,35 @@ def _approach(work: PathWork, name: str, driver: str | None, timing: dict[str, f
     built once and charged to the phase that asks for it first.
     """
     clock = time.perf_counter
-    t = clock()
+    t0 = clock()
     traj = _smooth(work, name, driver)  # smooth() of a canonical pair (as_smoothings) on the run's own work
-    timing["smooth_s"] += clock() - t
-    t = clock()
-    rounding = work.rounding(traj)
     t1 = clock()
-    exact = work.exact_verdicts(traj)
-    timing["exact_s"] += clock() - t1
-    timing["rounding_s"] += t1 - t
-    verdicts = dict(zip(VERDICT_KEYS, (*rounding, *exact)))  # VERDICT_KEYS' order: rounding, exact; with, without
-    t = clock()
-    metrics = work.metrics(traj)
-    timing["metrics_s"] += clock() - t
+    curve = work._curve(traj)  # the run's curve of traj: each result computed by the phase that asks first
+    if curve is None:
+        rounding = work.rounding(traj)
+        t2 = clock()
+        exact = work.exact_verdicts(traj)
+        t3 = clock()
+        metrics = work.metrics(traj)
+    else:
+        rounding = (curve.rounding if curve.rounding is not None else work._judged(curve, traj).rounding)
+        t2 = clock()
+        exact = curve.exact
+        t3 = clock()
+        metrics = curve.metrics if curve.metrics is not None else work._measured(curve, traj)
+    t4 = clock()
+    timing["smooth_s"] += t1 - t0
+    timing["rounding_s"] += t2 - t1
+    timing["exact_s"] += t3 - t2
+    timing["metrics_s"] += t4 - t3
     rec = object.__new__(ApproachRecord)  # a frozen dataclass's __init__ costs a microsecond
-    rec.__dict__.update(trajectory=traj, metrics=metrics, verdicts=verdicts)
+    # VERDICT_KEYS' order: rounding, exact; with, without
+    rec.__dict__.update(trajectory=traj, metrics=metrics, verdicts={_RW: rounding[0], _RN: rounding[1],
+                                                                    _EW: exact[0], _EN: exact[1]})
     return rec
+
+
+_RW, _RN, _EW, _EN = VERDICT_KEYS
 
 
 def _warm_work() -> tuple[Environment, np.ndarray, PathWork]:

@@ -37,7 +37,7 @@ import numpy as np
 
 from .arrays import readonly
 from .bezier import (PLAIN_APPROACHES, AdaptiveStep, Trajectory, as_path, check_smoothing, equal_fractions,
-                     flat_plain_fractions, repeat_fractions)
+                     repeat_fractions)
 from .errors import PlanningError
 from .pathwork import PathWork
 from .validate import ExactValidator, Verdict
@@ -135,7 +135,7 @@ def _smooth(work: PathWork, approach: str, driver: str | None, safety: bool = Tr
     """:func:`smooth` of ``work``'s path, unchecked: a canonical ``(approach, driver)`` pair
     (:func:`planners.bezier.check_smoothing`), and ``work`` with an environment for an adaptive one."""
     if approach in PLAIN_APPROACHES:
-        return work.trajectory(approach, _plain(work, approach))
+        return work.trajectory(approach, work.plain(approach))
     if approach == "adaptive":
         return _adaptive(work, driver, safety, max_iterations)  # type: ignore[arg-type]
     return _adaptive_corner(work, driver, safety, max_iterations)  # type: ignore[arg-type]
@@ -144,18 +144,13 @@ def _smooth(work: PathWork, approach: str, driver: str | None, safety: bool = Tr
 _NONE = readonly(np.zeros(0, dtype=np.int64))
 
 
-def _plain(work: PathWork, approach: str):
-    """The pieces of a fixed approach on ``work``'s path, constructed once."""
-    return work.named(approach, lambda: flat_plain_fractions(approach, work.segments, max(len(work.path) - 1, 0)))
-
-
 def _adaptive(work: PathWork, driver: str, safety: bool, max_iterations: int) -> Trajectory:
     corners = work.corners
     history: list[AdaptiveStep] = []
     it = 0
     while True:
         # iteration 0 is bezier4 (2 equal points, 0.25 and 0.75, on every segment): its very pieces
-        built = _plain(work, "bezier4") if it == 0 else work.named(("equal", 2 + it), lambda: _equal_fractions(work, 2 + it))
+        built = work.plain("bezier4") if it == 0 else work.named(("equal", 2 + it), lambda: _equal_fractions(work, 2 + it))
         ok = work.verdict_of(built, driver, safety).ok
         history.append(AdaptiveStep._of(it, built.pieces, built.fractions, corners if it else _NONE, ok))
         if ok or it >= max_iterations or len(corners) == 0:
@@ -205,7 +200,7 @@ def _adaptive_corner(work: PathWork, driver: str, safety: bool, max_iterations: 
     while True:
         # level 0 everywhere is bezier4 (g(0) = 0.25, 1 - g(0) = 0.75 on every segment) when there are corners
         if it == 0 and len(corners):
-            built = _plain(work, "bezier4")
+            built = work.plain("bezier4")
         else:
             built = work.named(("corner", level.tobytes()), lambda: _corner_fractions(work, level))
         verdict = work.verdict_of(built, driver, safety)

@@ -113,19 +113,20 @@ class Verdict(ValueEq):
             self, "contact_intervals", readonly(np.asarray(self.contact_intervals, dtype=np.float64).reshape(-1, 3))
         )
 
-    @classmethod
-    def _of(cls, validator: str, safety: bool, ok: bool, points: np.ndarray, point_classes: np.ndarray,
-            clearance: float, contacts: np.ndarray, contact_intervals: np.ndarray) -> "Verdict":
-        """A verdict from kernel output, trusted: read-only arrays of the right dtypes and shapes."""
-        self = object.__new__(cls)
-        self.__dict__.update(validator=validator, safety=safety, ok=ok, points=points, point_classes=point_classes,
-                             clearance=clearance, contacts=contacts, contact_intervals=contact_intervals)
-        return self
-
     @property
     def failing(self) -> np.ndarray:
         """int64 indices of the sample points whose class is not ``ok``."""
         return np.flatnonzero(self.point_classes != OK)
+
+
+def _verdict(validator: str, safety: bool, ok: bool, points: np.ndarray, point_classes: np.ndarray,
+             clearance: float, contacts: np.ndarray, contact_intervals: np.ndarray, new=object.__new__) -> Verdict:
+    """A verdict from kernel output, trusted: read-only arrays of the right dtypes and shapes (no
+    ``__post_init__``; a plain function, since a class method's call costs as much as the object)."""
+    v = new(Verdict)
+    v.__dict__.update(validator=validator, safety=safety, ok=ok, points=points, point_classes=point_classes,
+                      clearance=clearance, contacts=contacts, contact_intervals=contact_intervals)
+    return v
 
 
 # ------------------------------------------------------------------------ rounding
@@ -162,8 +163,8 @@ def rounding_verdicts(env: Environment, traj: Trajectory) -> tuple[Verdict, Verd
     pts = traj.sample()
     cls, bad_with, bad_without = _rounding_classes(pts, env.classes)
     cls.setflags(write=False)
-    return (Verdict._of("rounding", True, bad_with == 0, pts, cls[0], _NAN, _EMPTY2, _EMPTY3),
-            Verdict._of("rounding", False, bad_without == 0, pts, cls[1], _NAN, _EMPTY2, _EMPTY3))
+    return (_verdict("rounding", True, bad_with == 0, pts, cls[0], _NAN, _EMPTY2, _EMPTY3),
+            _verdict("rounding", False, bad_without == 0, pts, cls[1], _NAN, _EMPTY2, _EMPTY3))
 
 
 def validate_rounding(env: Environment, traj: Trajectory, *, safety: bool = True) -> Verdict:
@@ -819,11 +820,11 @@ def judge(ev: ExactValidator, traj: Trajectory) -> tuple[tuple[Verdict, Verdict]
     pts = traj._adopt_samples(fl, idx)
     cls.setflags(write=False)
     r_with, r_without, e_with, e_without = cls
-    rounding = (Verdict._of("rounding", True, bad_with == 0, pts, r_with, _NAN, _EMPTY2, _EMPTY3),
-                Verdict._of("rounding", False, bad_without == 0, pts, r_without, _NAN, _EMPTY2, _EMPTY3))
+    rounding = (_verdict("rounding", True, bad_with == 0, pts, r_with, _NAN, _EMPTY2, _EMPTY3),
+                _verdict("rounding", False, bad_without == 0, pts, r_without, _NAN, _EMPTY2, _EMPTY3))
     if cs == 0 and cn == 0:  # free either way: no contacts to unpack
-        return rounding, (Verdict._of("exact", True, True, pts, e_with, _free(clear_s), _EMPTY2, _EMPTY3),
-                          Verdict._of("exact", False, True, pts, e_without, _free(clear_n), _EMPTY2, _EMPTY3))
+        return rounding, (_verdict("exact", True, True, pts, e_with, _free(clear_s), _EMPTY2, _EMPTY3),
+                          _verdict("exact", False, True, pts, e_without, _free(clear_n), _EMPTY2, _EMPTY3))
     ex.setflags(write=False)
     m = 3 * (cs + cn)
     iv = (ex[:3 * cs].reshape(cs, 3), ex[3 * cs:m].reshape(cn, 3))
@@ -831,9 +832,9 @@ def judge(ev: ExactValidator, traj: Trajectory) -> tuple[tuple[Verdict, Verdict]
     exact = []
     for k, (c, clear, row) in enumerate(((cs, clear_s, e_with), (cn, clear_n, e_without))):
         if c == 0:
-            exact.append(Verdict._of("exact", k == 0, True, pts, row, _free(clear), _EMPTY2, _EMPTY3))
+            exact.append(_verdict("exact", k == 0, True, pts, row, _free(clear), _EMPTY2, _EMPTY3))
         else:
-            exact.append(Verdict._of("exact", k == 0, False, pts, row, 0.0, mid[k], iv[k]))
+            exact.append(_verdict("exact", k == 0, False, pts, row, 0.0, mid[k], iv[k]))
     return rounding, (exact[0], exact[1])
 
 
