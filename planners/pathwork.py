@@ -67,6 +67,7 @@ class PathWork:
         self._curves: dict[bytes, _Curve] = {}
         self._of_pieces: dict[int, _Curve] = {}  # id(built.pieces) -> curve (the curves keep them alive)
         self._poly: np.ndarray | None = None  # the path as float64, for the metrics
+        self._first_steps: dict[bool, object] = {}  # an adaptive approach's iteration 0 (planners.smoothing)
         pl = self.path.tolist()  # a few dozen waypoints: lists beat numpy's per-call cost
         keep = [i for i in range(1, len(pl)) if pl[i] != pl[i - 1]]  # waypoints that repeat no other
         self._segs = [i - 1 for i in keep]

@@ -146,17 +146,35 @@ _NONE = readonly(np.zeros(0, dtype=np.int64))
 
 def _adaptive(work: PathWork, driver: str, safety: bool, max_iterations: int) -> Trajectory:
     corners = work.corners
-    history: list[AdaptiveStep] = []
+    # iteration 0 is bezier4 (2 equal points, 0.25 and 0.75, on every segment): its very pieces
+    built = work.plain("bezier4")
+    ok = work.verdict_of(built, driver, safety).ok
+    history = [_first_step(work, ok)]
     it = 0
-    while True:
-        # iteration 0 is bezier4 (2 equal points, 0.25 and 0.75, on every segment): its very pieces
-        built = work.plain("bezier4") if it == 0 else work.named(("equal", 2 + it), lambda: _equal_fractions(work, 2 + it))
-        ok = work.verdict_of(built, driver, safety).ok
-        history.append(AdaptiveStep._of(it, built.pieces, built.fractions, corners if it else _NONE, ok))
-        if ok or it >= max_iterations or len(corners) == 0:
-            break
+    while not ok and it < max_iterations and len(corners):
         it += 1
+        built = work.named(("equal", 2 + it), lambda: _equal_fractions(work, 2 + it))
+        ok = work.verdict_of(built, driver, safety).ok
+        history.append(_step(it, built, corners, ok))
     return work.trajectory("adaptive", built, iterations=it, converged=ok, history=tuple(history), driver=driver)
+
+
+def _first_step(work: PathWork, ok: bool) -> AdaptiveStep:
+    """Iteration 0 of an adaptive approach, bezier4 with the driver's verdict ``ok``: one (immutable)
+    object per run and verdict, shared by the adaptive approaches whose bezier4 step it is."""
+    step = work._first_steps.get(ok)
+    if step is None:
+        step = work._first_steps[ok] = _step(0, work.plain("bezier4"), _NONE, ok)
+    return step
+
+
+def _step(iteration: int, built, tightened: np.ndarray, ok: bool) -> AdaptiveStep:
+    """:class:`AdaptiveStep` of trusted parts (``built`` from :meth:`PathWork.build`, ``tightened``
+    read-only int64), without ``__post_init__``: a plain function, cheaper than a class method."""
+    step = object.__new__(AdaptiveStep)
+    step.__dict__.update(iteration=iteration, pieces=built.pieces, fractions=built.fractions, tightened=tightened,
+                         ok=bool(ok))
+    return step
 
 
 def _equal_fractions(work: PathWork, k: int) -> tuple[np.ndarray, np.ndarray]:
@@ -166,52 +184,52 @@ def _equal_fractions(work: PathWork, k: int) -> tuple[np.ndarray, np.ndarray]:
     return repeat_fractions(equal_fractions(k), len(work.segments)), counts
 
 
-def _failing_corners(verdict: Verdict, traj: Trajectory, corner_of_piece: np.ndarray) -> np.ndarray:
+def _failing_corners(verdict: Verdict, traj: Trajectory, corner_of_piece: np.ndarray) -> list[int]:
+    """The corners (sorted path indices) whose quadratic piece ``verdict`` fails on: a contact interval
+    (exact) or a flagged sample (rounding) on it."""
     if verdict.validator == "exact":
-        bad_pieces = verdict.contact_intervals[:, 0].astype(np.int64)
+        bad_pieces = verdict.contact_intervals[:, 0].astype(np.int64).tolist()
     else:
         piece, _ = traj.sample_params()
-        bad_pieces = piece[verdict.point_classes != 0]
-    c = corner_of_piece[np.unique(bad_pieces)]
-    return np.unique(c[c >= 0])
+        bad_pieces = piece[verdict.point_classes != 0].tolist()
+    corner = corner_of_piece.tolist()
+    return sorted({corner[i] for i in bad_pieces} - {-1})
 
 
-def _corner_fractions(work: PathWork, level: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def _corner_fractions(work: PathWork, level: list[int]) -> tuple[np.ndarray, np.ndarray]:
     """Flat fractions and counts of ``adaptive_corner`` with corner ``j`` at ``level[j]``: every
     non-zero segment gets ``[g(lo), 1 - g(hi)]``, its start and end corners' levels (the path's
     ends borrow their one neighbour's)."""
-    counts = np.zeros(max(len(work.path) - 1, 0), dtype=np.int64)
-    if len(work.corners) == 0:
-        return np.zeros(0), counts
-    counts[work.segments] = 2
-    lv = np.concatenate([level[:1], level, level[-1:]])  # segment j lies between corners j-1 and j
-    F = np.empty((len(work.segments), 2))
-    F[:, 0] = corner_fraction(lv[:-1])
-    F[:, 1] = 1.0 - corner_fraction(lv[1:])
-    return F.ravel(), counts
+    counts = [0] * max(len(work.path) - 1, 0)
+    if not level:
+        return np.zeros(0), np.array(counts, dtype=np.int64)
+    for s in work.segments.tolist():
+        counts[s] = 2
+    lv = [level[0], *level, level[-1]]  # segment j lies between corners j-1 and j
+    F = []
+    for lo, hi in zip(lv[:-1], lv[1:]):
+        F += (corner_fraction(lo), 1.0 - corner_fraction(hi))
+    return np.array(F, dtype=np.float64), np.array(counts, dtype=np.int64)
 
 
 def _adaptive_corner(work: PathWork, driver: str, safety: bool, max_iterations: int) -> Trajectory:
     corners = work.corners
-    level = np.zeros(len(corners), dtype=np.int64)
-    history: list[AdaptiveStep] = []
-    tightened = _NONE
+    at = {c: j for j, c in enumerate(corners.tolist())}  # path index of a corner -> its index in ``level``
+    level = [0] * len(at)
+    # level 0 everywhere is bezier4 (g(0) = 0.25, 1 - g(0) = 0.75 on every segment) when there are corners
+    built = work.plain("bezier4") if level else work.named(("corner", b""), lambda: _corner_fractions(work, level))
+    verdict = work.verdict_of(built, driver, safety)
+    history = [_first_step(work, verdict.ok) if level else _step(0, built, _NONE, verdict.ok)]
     it = 0
-    while True:
-        # level 0 everywhere is bezier4 (g(0) = 0.25, 1 - g(0) = 0.75 on every segment) when there are corners
-        if it == 0 and len(corners):
-            built = work.plain("bezier4")
-        else:
-            built = work.named(("corner", level.tobytes()), lambda: _corner_fractions(work, level))
-        verdict = work.verdict_of(built, driver, safety)
-        history.append(AdaptiveStep._of(it, built.pieces, built.fractions, tightened, verdict.ok))
-        if verdict.ok or it >= max_iterations:
+    while not verdict.ok and it < max_iterations:
+        failing = _failing_corners(verdict, work.trajectory("adaptive_corner", built, driver=driver), built.corners)
+        if not failing:
             break
-        traj = work.trajectory("adaptive_corner", built, driver=driver)
-        tightened = readonly(_failing_corners(verdict, traj, built.corners).astype(np.int64))
-        if len(tightened) == 0:
-            break
-        level[np.searchsorted(corners, tightened)] += 1
+        for c in failing:
+            level[at[c]] += 1
         it += 1
+        built = work.named(("corner", tuple(level)), lambda: _corner_fractions(work, level))
+        verdict = work.verdict_of(built, driver, safety)
+        history.append(_step(it, built, readonly(np.array(failing, dtype=np.int64)), verdict.ok))
     return work.trajectory("adaptive_corner", built, iterations=it, converged=verdict.ok, history=tuple(history),
                            driver=driver)

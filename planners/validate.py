@@ -736,7 +736,8 @@ class ExactValidator:
         """uint8 raster [y, x] of forbidden cells (1) for this safety setting."""
         safety = bool(safety)
         if safety not in self._forb:
-            self._forb[safety] = readonly(self.env.forbidden(safety=safety).astype(np.uint8))
+            # a fresh bool mask: its bytes are the 0/1 raster (a view, not astype's copy)
+            self._forb[safety] = readonly(self.env.forbidden(safety=safety).view(np.uint8))
         return self._forb[safety]
 
     def _boxes(self, safety: bool) -> np.ndarray:
