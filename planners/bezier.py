@@ -304,13 +304,13 @@ def _construct(path: np.ndarray, F: np.ndarray, counts: np.ndarray, fractions: t
         raise PlanningError(f"fractions: interior segment {seg} needs at least one inserted point")
     fl.setflags(write=False)
     ints.setflags(write=False)
-    F.setflags(write=False)  # C-contiguous float64 already (the kernel took it)
     st = fl[:2 * m].reshape(m, 2)
     e = 2 * m + 6 * n
     il = ints.tolist()
     n2, n3 = 2 * n, 3 * n
     pieces = tuple([st[a:b] for a, b in zip(il[:n], il[n3:4 * n])])
-    if fractions is None:
+    if fractions is None:  # views of F, so F is read-only from now on
+        F.setflags(write=False)  # C-contiguous float64 already (the kernel took it)
         k = (len(il) - 4 * n) // 2
         fractions = tuple([F[a:b] if a < b else _NO_FRACTIONS for a, b in zip(il[4 * n:4 * n + k], il[4 * n + k:])])
     return _Built(pieces, fractions, ints[n2:n3], fl[2 * m:e].reshape(n, 3, 2), ints[n:n2], fl[e:].reshape(n, 3, 2))

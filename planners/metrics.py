@@ -304,13 +304,16 @@ def shape_metrics(traj: Trajectory) -> ShapeMetrics:
     return _shape_metrics(traj, traj.path.astype(np.float64))
 
 
-def _shape_metrics(traj: Trajectory, poly: np.ndarray) -> ShapeMetrics:
-    """:func:`shape_metrics` with ``poly``, the path as float64 (C-contiguous)."""
+def _shape_metrics(traj: Trajectory, poly: np.ndarray, lengths: np.ndarray | None = None) -> ShapeMetrics:
+    """:func:`shape_metrics` with ``poly``, the path as float64 (C-contiguous); ``lengths``: the
+    trajectory's :meth:`~planners.bezier.Trajectory.arc_lengths`, when known."""
+    if lengths is None:
+        lengths = traj.arc_lengths()
     kmax, fl, g1, c1, g2, c2, dev, length, heading = _metrics_kernel(
-        traj._ctrl, traj._deg, traj._power, traj.arc_lengths(), poly,  # type: ignore[attr-defined]
+        traj._ctrl, traj._deg, traj._power, lengths, poly,  # type: ignore[attr-defined]
         CONTINUITY_TOLERANCE, DEVIATION_TOLERANCE)
     fl.setflags(write=False)
-    j = traj.n_pieces - 1
+    j = len(lengths) - 1
     if length != length or heading != heading:  # more than 128 pieces: numpy's own sums (_np_sum)
         length, heading = traj.length, float(fl[4 * j:4 * j + j + 1].sum() + fl[5 * j + 1:].sum())
     m = object.__new__(ShapeMetrics)

@@ -18,6 +18,7 @@ builds without a ``PathWork``.
 
 from __future__ import annotations
 
+import functools
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -70,11 +71,18 @@ class PathWork:
         self._first_steps: dict[bool, object] = {}  # an adaptive approach's iteration 0 (planners.smoothing)
         pl = self.path.tolist()  # a few dozen waypoints: lists beat numpy's per-call cost
         keep = [i for i in range(1, len(pl)) if pl[i] != pl[i - 1]]  # waypoints that repeat no other
-        self._segs = [i - 1 for i in keep]
-        #: Indices of the path's non-zero-length segments.
-        self.segments = readonly(np.array(self._segs, dtype=np.int64))
-        #: Indices into ``path`` of the interior waypoints of its repeat-free version (the corners).
-        self.corners = readonly(np.array(keep[:-1], dtype=np.int64))
+        self._segs = [i - 1 for i in keep]  # segments and corners as lists (as arrays on demand)
+        self._corners = keep[:-1]
+
+    @functools.cached_property
+    def segments(self) -> np.ndarray:
+        """Indices of the path's non-zero-length segments (int64, read-only)."""
+        return readonly(np.array(self._segs, dtype=np.int64))
+
+    @functools.cached_property
+    def corners(self) -> np.ndarray:
+        """Indices into ``path`` of the interior waypoints of its repeat-free version (the corners; int64, read-only)."""
+        return readonly(np.array(self._corners, dtype=np.int64))
 
     @property
     def exact(self) -> ExactValidator:
@@ -188,5 +196,5 @@ class PathWork:
             curve.samples, curve.lengths = traj._sampled(), traj.arc_lengths()
         if self._poly is None:
             self._poly = self.path.astype(np.float64)
-        curve.metrics = _shape_metrics(traj, self._poly)
+        curve.metrics = _shape_metrics(traj, self._poly, curve.lengths)
         return curve.metrics

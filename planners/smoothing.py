@@ -145,17 +145,16 @@ _NONE = readonly(np.zeros(0, dtype=np.int64))
 
 
 def _adaptive(work: PathWork, driver: str, safety: bool, max_iterations: int) -> Trajectory:
-    corners = work.corners
     # iteration 0 is bezier4 (2 equal points, 0.25 and 0.75, on every segment): its very pieces
     built = work.plain("bezier4")
     ok = work.verdict_of(built, driver, safety).ok
     history = [_first_step(work, ok)]
     it = 0
-    while not ok and it < max_iterations and len(corners):
+    while not ok and it < max_iterations and work._corners:
         it += 1
         built = work.named(("equal", 2 + it), lambda: _equal_fractions(work, 2 + it))
         ok = work.verdict_of(built, driver, safety).ok
-        history.append(_step(it, built, corners, ok))
+        history.append(_step(it, built, work.corners, ok))
     return work.trajectory("adaptive", built, iterations=it, converged=ok, history=tuple(history), driver=driver)
 
 
@@ -203,7 +202,7 @@ def _corner_fractions(work: PathWork, level: list[int]) -> tuple[np.ndarray, np.
     counts = [0] * max(len(work.path) - 1, 0)
     if not level:
         return np.zeros(0), np.array(counts, dtype=np.int64)
-    for s in work.segments.tolist():
+    for s in work._segs:
         counts[s] = 2
     lv = [level[0], *level, level[-1]]  # segment j lies between corners j-1 and j
     F = []
@@ -213,8 +212,7 @@ def _corner_fractions(work: PathWork, level: list[int]) -> tuple[np.ndarray, np.
 
 
 def _adaptive_corner(work: PathWork, driver: str, safety: bool, max_iterations: int) -> Trajectory:
-    corners = work.corners
-    at = {c: j for j, c in enumerate(corners.tolist())}  # path index of a corner -> its index in ``level``
+    at = {c: j for j, c in enumerate(work._corners)}  # path index of a corner -> its index in ``level``
     level = [0] * len(at)
     # level 0 everywhere is bezier4 (g(0) = 0.25, 1 - g(0) = 0.75 on every segment) when there are corners
     built = work.plain("bezier4") if level else work.named(("corner", b""), lambda: _corner_fractions(work, level))
