@@ -306,14 +306,15 @@ def _construct(path: np.ndarray, F: np.ndarray, counts: np.ndarray, fractions: t
     ints.setflags(write=False)
     st = fl[:2 * m].reshape(m, 2)
     e = 2 * m + 6 * n
-    il = ints.tolist()
-    n2, n3 = 2 * n, 3 * n
-    pieces = tuple([st[a:b] for a, b in zip(il[:n], il[n3:4 * n])])
+    ab = ints[:2 * n].tolist()
+    pieces = tuple([st[a:b] for a, b in zip(ab[:n], ab[n:])])
     if fractions is None:  # views of F, so F is read-only from now on
         F.setflags(write=False)  # C-contiguous float64 already (the kernel took it)
-        k = (len(il) - 4 * n) // 2
-        fractions = tuple([F[a:b] if a < b else _NO_FRACTIONS for a, b in zip(il[4 * n:4 * n + k], il[4 * n + k:])])
-    return _Built(pieces, fractions, ints[n2:n3], fl[2 * m:e].reshape(n, 3, 2), ints[n:n2], fl[e:].reshape(n, 3, 2))
+        r = ints[4 * n:].tolist()
+        k = len(r) // 2
+        fractions = tuple([F[a:b] if a < b else _NO_FRACTIONS for a, b in zip(r[:k], r[k:])])
+    return _Built(pieces, fractions, ints[3 * n:4 * n], fl[2 * m:e].reshape(n, 3, 2), ints[2 * n:3 * n],
+                  fl[e:].reshape(n, 3, 2))
 
 
 def quadratic_arc_length(p0: np.ndarray, p1: np.ndarray, p2: np.ndarray) -> float:
@@ -703,10 +704,11 @@ def _construct_kernel(path: np.ndarray, F: np.ndarray, counts: np.ndarray):
     Returns ``(error, segment, floats, ints, m, n)``: ``error`` 1 for bad fractions on
     ``segment``, 2 for an interior segment without any, else 0; ``floats`` packs the ``m``
     stations (m×2), then ``ctrl`` and ``power`` (n×3×2 each, as :class:`Trajectory` keeps
-    them) of the ``n`` pieces; ``ints`` packs per piece its first station, its degree and
-    its corner (the path index it turns at, -1 if linear) and its end ``first_i + deg_i + 1``
-    (piece ``i`` is ``stations[first_i : end_i]``), then per path segment the range of ``F``
-    it uses, ``[lo_s, hi_s)`` (empty when unused: a zero-length segment, a lone segment).
+    them) of the ``n`` pieces; ``ints`` packs n each: the pieces' first stations, their ends
+    ``first_i + deg_i + 1`` (piece ``i`` is ``stations[first_i : end_i]``), their degrees and
+    their corners (the path index a piece turns at, -1 if linear); then per path segment ``s``
+    the range ``[lo_s, hi_s)`` of ``F`` it uses (all lows, then all highs; empty when unused:
+    a zero-length segment, a lone segment).
     Two arrays, because handing an array back to Python costs about a microsecond each.
     """
     k = path.shape[0]
@@ -805,7 +807,7 @@ def _construct_kernel(path: np.ndarray, F: np.ndarray, counts: np.ndarray):
                 out[w], out[w + 2], out[w + 4] = p0, 2.0 * (p1 - p0), p0 - 2.0 * p1 + p2
     ints = np.empty(4 * n + 2 * (k - 1), dtype=np.int64)
     for i in range(n):
-        ints[i], ints[n + i], ints[2 * n + i], ints[3 * n + i] = starts[i], degs[i], corners[i], starts[i] + degs[i] + 1
+        ints[i], ints[n + i], ints[2 * n + i], ints[3 * n + i] = starts[i], starts[i] + degs[i] + 1, degs[i], corners[i]
     for s in range(k - 1):  # a segment's fractions are used all or none
         ints[4 * n + s] = off[s]
         ints[4 * n + k - 1 + s] = off[s] + counts[s] if counts[s] and used[off[s]] else off[s]

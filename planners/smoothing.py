@@ -212,22 +212,28 @@ def _corner_fractions(work: PathWork, level: list[int]) -> tuple[np.ndarray, np.
 
 
 def _adaptive_corner(work: PathWork, driver: str, safety: bool, max_iterations: int) -> Trajectory:
-    at = {c: j for j, c in enumerate(work._corners)}  # path index of a corner -> its index in ``level``
-    level = [0] * len(at)
     # level 0 everywhere is bezier4 (g(0) = 0.25, 1 - g(0) = 0.75 on every segment) when there are corners
-    built = work.plain("bezier4") if level else work.named(("corner", b""), lambda: _corner_fractions(work, level))
-    verdict = work.verdict_of(built, driver, safety)
-    history = [_first_step(work, verdict.ok) if level else _step(0, built, _NONE, verdict.ok)]
-    it = 0
-    while not verdict.ok and it < max_iterations:
-        failing = _failing_corners(verdict, work.trajectory("adaptive_corner", built, driver=driver), built.corners)
-        if not failing:
-            break
-        for c in failing:
-            level[at[c]] += 1
-        it += 1
-        built = work.named(("corner", tuple(level)), lambda: _corner_fractions(work, level))
+    if work._corners:
+        built = work.plain("bezier4")
         verdict = work.verdict_of(built, driver, safety)
-        history.append(_step(it, built, readonly(np.array(failing, dtype=np.int64)), verdict.ok))
+        history = [_first_step(work, verdict.ok)]
+    else:
+        built = work.named(("corner", ()), lambda: _corner_fractions(work, []))
+        verdict = work.verdict_of(built, driver, safety)
+        history = [_step(0, built, _NONE, verdict.ok)]
+    it = 0
+    if not verdict.ok and max_iterations:  # tighten the failing corners, round by round
+        at = {c: j for j, c in enumerate(work._corners)}  # path index of a corner -> its index in ``level``
+        level = [0] * len(at)
+        while not verdict.ok and it < max_iterations:
+            failing = _failing_corners(verdict, work.trajectory("adaptive_corner", built, driver=driver), built.corners)
+            if not failing:
+                break
+            for c in failing:
+                level[at[c]] += 1
+            it += 1
+            built = work.named(("corner", tuple(level)), lambda: _corner_fractions(work, level))
+            verdict = work.verdict_of(built, driver, safety)
+            history.append(_step(it, built, readonly(np.array(failing, dtype=np.int64)), verdict.ok))
     return work.trajectory("adaptive_corner", built, iterations=it, converged=verdict.ok, history=tuple(history),
                            driver=driver)
