@@ -346,3 +346,72 @@ def test_work_finds_the_segments_and_corners_of_paths_with_repeated_waypoints():
     assert work.segments.dtype == work.corners.dtype == np.int64
     lone = PathWork(None, [[1, 1], [1, 1]])
     assert lone.segments.tolist() == [] and lone.corners.tolist() == []
+
+
+# ------------------------------------------------------------------ the plain layouts, the ranges
+_PLAIN_PATHS = [
+    [[0, 0], [0, 0], [2, 0], [2, 0], [2, 0], [2, 3], [4, 3], [6, 3], [6, 3]],  # repeats at the ends and inside
+    [[0, 0], [3, 0]],  # a lone segment: one linear piece, no fractions used
+    [[0, 0], [3, 0], [3, 0]],  # a lone segment and a repeat
+    [[0, 0], [3, 0], [3, 4]],  # two segments: bezier1/2 insert nothing
+    [[0, 0], [3, 0], [3, 4], [7, 4]],  # three: bezier1/2 only on the middle one
+    [[2, 2]],  # a lone point
+] + [p.tolist() for _, p in PATHS]
+
+
+@pytest.mark.parametrize("path", _PLAIN_PATHS)
+@pytest.mark.parametrize("approach", ["bezier1", "bezier2", "bezier3", "bezier4"])
+def test_plain_layouts_follow_flat_plain_fractions(path, approach):
+    """PathWork.plain lays out a fixed approach's points with lists; the oracle is the rule of
+    planners.bezier.flat_plain_fractions built through the generic construction (fractions as
+    views of F, from the kernel's segment ranges): the same curve, the same arrays."""
+    from planners.bezier import _construct, flat_plain_fractions
+
+    work = PathWork(None, path)
+    built = work.plain(approach)
+    F, counts = flat_plain_fractions(approach, work.segments, max(len(work.path) - 1, 0))
+    assert work.build(F, counts) is built  # the same flat fractions and counts, to the byte: one curve
+    want = _construct(work.path, F.copy(), counts)
+    assert len(built.pieces) == len(want.pieces)
+    assert all(a.shape == b.shape and np.array_equal(a, b) and not a.flags.writeable
+               for a, b in zip(built.pieces, want.pieces))
+    assert len(built.fractions) == len(want.fractions) == max(len(path) - 1, 0)
+    for a, b in zip(built.fractions, want.fractions):
+        assert a.dtype == np.float64 and a.shape == b.shape and np.array_equal(a, b) and not a.flags.writeable
+    for name in ("corners", "ctrl", "deg", "power"):
+        assert np.array_equal(getattr(built, name), getattr(want, name))
+
+
+def test_construction_uses_the_fractions_of_non_zero_segments_only():
+    """Hand-worked: points on a zero-length segment are ignored, and a lone segment uses none."""
+    from planners.bezier import _construct
+
+    path = np.array([[0, 0], [2, 0], [2, 0], [2, 2], [5, 2]], dtype=np.int64)
+    built = _construct(path, np.array([0.25, 0.75, 0.5, 0.5, 0.5]), np.array([2, 1, 1, 1], dtype=np.int64))
+    assert [f.tolist() for f in built.fractions] == [[0.25, 0.75], [], [0.5], [0.5]]
+    assert [p.tolist() for p in built.pieces] == [
+        [[0.0, 0.0], [0.5, 0.0]], [[0.5, 0.0], [1.5, 0.0]], [[1.5, 0.0], [2.0, 0.0], [2.0, 1.0]],
+        [[2.0, 1.0], [2.0, 2.0], [3.5, 2.0]], [[3.5, 2.0], [5.0, 2.0]]]
+    assert built.corners.tolist() == [-1, -1, 1, 3, -1] and built.deg.tolist() == [1, 1, 2, 2, 1]
+    lone = _construct(np.array([[0, 0], [3, 0], [3, 0]], dtype=np.int64), np.array([0.25, 0.75, 0.5]),
+                      np.array([2, 1], dtype=np.int64))
+    assert [f.tolist() for f in lone.fractions] == [[], []]
+    assert [p.tolist() for p in lone.pieces] == [[[0.0, 0.0], [3.0, 0.0]]]
+
+
+def test_adaptive_approaches_share_iteration_zero_only_when_it_is_the_same():
+    """A run whose bezier4 passes the rounding validator but not the exact one (found in the default
+    campaign): the rounding-driven approaches share one iteration-0 step, the exact-driven one has its
+    own, failed, step; each equals the step smoothing alone makes."""
+    from planners.campaign_items import reproduce_run
+
+    run = reproduce_run(CampaignConfig().seed, 17, size=100)
+    b4 = run.approach("bezier4")
+    assert b4.verdicts[("rounding", True)].ok and not b4.verdicts[("exact", True)].ok
+    ad, ac, ace = (run.approach(n).trajectory for n in ("adaptive", "adaptive_corner", "adaptive_corner_exact"))
+    assert ad.history[0] is ac.history[0] and ad.history[0].ok
+    assert ace.history[0] is not ad.history[0] and not ace.history[0].ok
+    for traj in (ad, ac, ace):
+        alone = smooth(np.array(run.search.path), traj.approach, env=run.env, driver=traj.driver)
+        assert traj.history == alone.history
+        assert traj.history[0].pieces is b4.trajectory.pieces and traj.history[0].tightened.tolist() == []

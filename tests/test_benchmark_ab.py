@@ -1,0 +1,45 @@
+"""benchmarks.after_search_ab's run comparison: it must see any change in a run but its wall clocks."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+
+from benchmarks.after_search_ab import difference
+from planners.campaign_items import CampaignConfig, reproduce_run
+
+
+def _run():
+    return reproduce_run(CampaignConfig().seed, 3, size=30)
+
+
+def test_the_same_run_twice_is_equal_but_for_its_clocks():
+    a, b = _run(), _run()
+    assert a.timing.keys() == b.timing.keys()  # the clocks themselves differ and are not compared
+    assert difference(a, b) is None
+
+
+def test_a_changed_verdict_bit_is_found_and_named():
+    a = _run()
+    rec = a.approaches[2]
+    key = ("exact", True)
+    v = rec.verdicts[key]
+    bumped = dataclasses.replace(v, clearance=float(np.nextafter(v.clearance, np.inf)))
+    changed = dataclasses.replace(rec, verdicts={**rec.verdicts, key: bumped})
+    b = dataclasses.replace(a, approaches=(*a.approaches[:2], changed, *a.approaches[3:]))
+    d = difference(a, b)
+    assert d is not None and "approaches[2].verdicts[('exact', True)].clearance" in d
+
+
+def test_signed_zeros_differ_nans_do_not_and_flags_count():
+    assert difference(0.0, -0.0) is not None
+    assert difference(float("nan"), float("nan")) is None
+    x = np.arange(3.0)
+    y = x.copy()
+    x.setflags(write=False)
+    assert difference(x, y) is not None and "writeable" in difference(x, y)
+    y.setflags(write=False)
+    assert difference(x, y) is None
+    assert difference(x, y.astype(np.float32)) is not None
+    assert difference((x,), (x, x)) is not None
