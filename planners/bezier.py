@@ -304,17 +304,19 @@ def _construct(path: np.ndarray, F: np.ndarray, counts: np.ndarray, fractions: t
         raise PlanningError(f"fractions: interior segment {seg} needs at least one inserted point")
     fl.setflags(write=False)
     ints.setflags(write=False)
-    st = fl[:2 * m].reshape(m, 2)
-    e = 2 * m + 6 * n
-    ab = ints[:2 * n].tolist()
-    pieces = tuple([st[a:b] for a, b in zip(ab[:n], ab[n:])])
+    c = 6 * n
+    ctrl = fl[:c].reshape(n, 3, 2)
+    ends = fl[2 * c:].reshape(n, 2, 2)
+    deg = ints[:n]
+    # a quadratic piece is its control points, a linear one its two ends: indexing a row costs a
+    # third of slicing the stations
+    pieces = tuple([ctrl[i] if d == 2 else ends[i] for i, d in enumerate(deg.tolist())])
     if fractions is None:  # views of F, so F is read-only from now on
         F.setflags(write=False)  # C-contiguous float64 already (the kernel took it)
-        r = ints[4 * n:].tolist()
+        r = ints[2 * n:].tolist()
         k = len(r) // 2
         fractions = tuple([F[a:b] if a < b else _NO_FRACTIONS for a, b in zip(r[:k], r[k:])])
-    return _Built(pieces, fractions, ints[3 * n:4 * n], fl[2 * m:e].reshape(n, 3, 2), ints[2 * n:3 * n],
-                  fl[e:].reshape(n, 3, 2))
+    return _Built(pieces, fractions, ints[n:2 * n], ctrl, deg, fl[c:2 * c].reshape(n, 3, 2))
 
 
 def quadratic_arc_length(p0: np.ndarray, p1: np.ndarray, p2: np.ndarray) -> float:
@@ -702,13 +704,13 @@ def _construct_kernel(path: np.ndarray, F: np.ndarray, counts: np.ndarray):
     """:func:`construct` on flat fractions ``F`` (``counts[s]`` of them for path segment ``s``).
 
     Returns ``(error, segment, floats, ints, m, n)``: ``error`` 1 for bad fractions on
-    ``segment``, 2 for an interior segment without any, else 0; ``floats`` packs the ``m``
-    stations (m×2), then ``ctrl`` and ``power`` (n×3×2 each, as :class:`Trajectory` keeps
-    them) of the ``n`` pieces; ``ints`` packs n each: the pieces' first stations, their ends
-    ``first_i + deg_i + 1`` (piece ``i`` is ``stations[first_i : end_i]``), their degrees and
-    their corners (the path index a piece turns at, -1 if linear); then per path segment ``s``
-    the range ``[lo_s, hi_s)`` of ``F`` it uses (all lows, then all highs; empty when unused:
-    a zero-length segment, a lone segment).
+    ``segment``, 2 for an interior segment without any, else 0; ``m`` stations (the path's
+    kept waypoints and the inserted points) make ``n`` pieces; ``floats`` packs ``ctrl`` and
+    ``power`` (n×3×2 each, as :class:`Trajectory` keeps them) and every piece's two ends
+    (n×2×2): a quadratic piece's control points are its ``ctrl`` row, a linear piece's its
+    ends. ``ints`` packs the pieces' degrees, their corners (the path index a piece turns at,
+    -1 if linear), then per path segment ``s`` the range ``[lo_s, hi_s)`` of ``F`` it uses
+    (all lows, then all highs; empty when unused: a zero-length segment, a lone segment).
     Two arrays, because handing an array back to Python costs about a microsecond each.
     """
     k = path.shape[0]
@@ -788,29 +790,29 @@ def _construct_kernel(path: np.ndarray, F: np.ndarray, counts: np.ndarray):
             i += 1
             e += d
     n = starts.shape[0]
-    out = np.zeros(2 * nst + 12 * n)
-    for e in range(nst):
-        out[2 * e], out[2 * e + 1] = st[e, 0], st[e, 1]
-    c0, w0 = 2 * nst, 2 * nst + 6 * n  # ctrl[i, j, d] at c0 + 6i + 2j + d, power likewise at w0
+    out = np.zeros(16 * n)
+    w0, e0 = 6 * n, 12 * n  # ctrl[i, j, d] at 6i + 2j + d, power likewise at w0, ends[i, j, d] at e0 + 4i + 2j + d
     for i in range(n):
         a = starts[i]
         for d in range(2):
-            c, w = c0 + 6 * i + d, w0 + 6 * i + d
+            c, w, x = 6 * i + d, w0 + 6 * i + d, e0 + 4 * i + d
             p0 = st[a, d]
             if degs[i] == 1:
                 p1 = st[a + 1, d]
                 out[c], out[c + 2], out[c + 4] = p0, 0.5 * (p0 + p1), p1
                 out[w], out[w + 2] = p0, p1 - p0
+                out[x], out[x + 2] = p0, p1
             else:
                 p1, p2 = st[a + 1, d], st[a + 2, d]
                 out[c], out[c + 2], out[c + 4] = p0, p1, p2
                 out[w], out[w + 2], out[w + 4] = p0, 2.0 * (p1 - p0), p0 - 2.0 * p1 + p2
-    ints = np.empty(4 * n + 2 * (k - 1), dtype=np.int64)
+                out[x], out[x + 2] = p0, p2
+    ints = np.empty(2 * n + 2 * (k - 1), dtype=np.int64)
     for i in range(n):
-        ints[i], ints[n + i], ints[2 * n + i], ints[3 * n + i] = starts[i], starts[i] + degs[i] + 1, degs[i], corners[i]
+        ints[i], ints[n + i] = degs[i], corners[i]
     for s in range(k - 1):  # a segment's fractions are used all or none
-        ints[4 * n + s] = off[s]
-        ints[4 * n + k - 1 + s] = off[s] + counts[s] if counts[s] and used[off[s]] else off[s]
+        ints[2 * n + s] = off[s]
+        ints[2 * n + k - 1 + s] = off[s] + counts[s] if counts[s] and used[off[s]] else off[s]
     return 0, -1, out, ints, nst, n
 
 
