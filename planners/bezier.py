@@ -386,14 +386,6 @@ class AdaptiveStep(ValueEq):
         object.__setattr__(self, "pieces", tuple(np.asarray(p, dtype=np.float64) for p in self.pieces))
         object.__setattr__(self, "fractions", tuple(np.asarray(f, dtype=np.float64) for f in self.fractions))
 
-    @classmethod
-    def _of(cls, iteration: int, pieces: tuple, fractions: tuple, tightened: np.ndarray, ok: bool) -> "AdaptiveStep":
-        """A step from trusted parts: float64 pieces and fractions, a read-only int64 ``tightened``."""
-        self = object.__new__(cls)
-        self.__dict__.update(iteration=int(iteration), pieces=pieces, fractions=fractions, tightened=tightened,
-                             ok=bool(ok))
-        return self
-
 
 @dataclass(frozen=True, eq=False)
 class Trajectory(ValueEq):
