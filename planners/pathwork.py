@@ -33,6 +33,12 @@ if TYPE_CHECKING:  # pragma: no cover
 
 __all__ = ["PathWork"]
 
+#: The fixed approaches' flat fractions (0.5 ..., or 0.25, 0.75 ...) and counts (1 ..., or 2 ...) on paths of
+#: up to _ROW segments, sliced and copied for a path without zero-length segments (cheaper than from lists).
+_ROW = 4096
+_FRACTION_ROWS = {1: readonly(np.full(_ROW, _HALF[0])), 2: readonly(np.tile(_QUARTERS, _ROW))}
+_COUNT_ROWS = {1: readonly(np.ones(_ROW, dtype=np.int64)), 2: readonly(np.full(_ROW, 2, dtype=np.int64))}
+
 
 class _Curve:
     """What one distinct curve of a path has computed so far."""
@@ -121,15 +127,28 @@ class PathWork:
         built = self._named.get(approach)
         if built is None:
             f = _HALF if approach in ("bezier1", "bezier3") else _QUARTERS
+            k = f.size
+            ends = approach in ("bezier1", "bezier2")  # no points on the first and the last segment
             segs = self._segs
-            with_points = segs[1:-1] if approach in ("bezier1", "bezier2") else segs
-            counts = [0] * max(len(self.path) - 1, 0)
-            for s in with_points:
-                counts[s] = f.size
-            used = f if len(segs) > 1 else _NO_FRACTIONS  # a lone segment is one linear piece
-            fractions = tuple([used if c else _NO_FRACTIONS for c in counts])
-            built = self._named[approach] = self._new_curve(
-                np.array(f.tolist() * len(with_points), dtype=np.float64), np.array(counts, dtype=np.int64), fractions)
+            nseg = len(self.path) - 1
+            if 1 < nseg == len(segs) and nseg <= _ROW:  # no zero-length segment (a search's path): slices
+                w = nseg - 2 if ends else nseg
+                F = _FRACTION_ROWS[k][:k * w].copy()
+                C = _COUNT_ROWS[k][:nseg].copy()
+                if ends:
+                    C[0] = C[-1] = 0
+                    fractions = (_NO_FRACTIONS, *(f,) * w, _NO_FRACTIONS)
+                else:
+                    fractions = (f,) * nseg
+            else:
+                with_points = segs[1:-1] if ends else segs
+                counts = [0] * max(nseg, 0)
+                for s in with_points:
+                    counts[s] = k
+                used = f if len(segs) > 1 else _NO_FRACTIONS  # a lone segment is one linear piece
+                fractions = tuple([used if c else _NO_FRACTIONS for c in counts])
+                F, C = np.array(f.tolist() * len(with_points), dtype=np.float64), np.array(counts, dtype=np.int64)
+            built = self._named[approach] = self._new_curve(F, C, fractions)
         return built
 
     def is_path(self, path: object) -> bool:
