@@ -8,8 +8,9 @@ as another package (``planners_<rev>``), so both trees compute the same default-
   result, every approach's trajectory (pieces, fractions, iterations, converged flag, history
   steps, driver, and its samples with their pieces and parameters), metrics, the four verdicts —
   arrays by dtype, shape, bytes and read-only flag, floats bit for bit; only ``timing`` and
-  ``search.runtime_s`` (wall clocks) are skipped. The first difference is printed and the
-  script exits 1.
+  ``search.runtime_s`` (wall clocks) are skipped; and every archive message of the two runs
+  (``uavlog.archive.encode_run``) byte for byte, but ``/run/timing``. The first difference is
+  printed and the script exits 1.
 * **cost**, round-robin per item (the order alternating every round), both on the same items:
   (a) the summed after-search ``Run.timing`` phases over ``search_wall_s`` (what
   ``benchmarks.after_search`` and the archive's ``/run/timing`` give), per tree;
@@ -91,6 +92,23 @@ def difference(a, b, where: str = "run", skip=("timing",)) -> str | None:
     return None if a == b else f"{where}: {a!r} != {b!r}"
 
 
+def encoded_difference(a: list, b: list, old_name: str) -> str | None:
+    """Where the archive messages of runs ``a`` (tree ``old_name``) and ``b`` first differ, but for
+    ``/run/timing`` (wall clocks): this tree's ``uavlog.archive.encode_run`` of both, the old tree's
+    dataclass names read as this tree's."""
+    from uavlog.archive import encode_run
+
+    prefix = old_name.encode() + b"."
+    for ra, rb in zip(a, b):
+        ma, mb = encode_run(ra).messages, encode_run(rb).messages
+        if [m[:2] for m in ma] != [m[:2] for m in mb]:
+            return f"run {rb.run_id}: other messages"
+        for (topic, step, da), (_, _, db) in zip(ma, mb):
+            if topic != "/run/timing" and da.replace(prefix, b"planners.") != db:
+                return f"run {rb.run_id}: message {topic} (step {step}) differs"
+    return None
+
+
 def after_cpu(mod, env, path) -> float:
     """CPU seconds of ``make_run``'s work after the search on ``path``, with tree ``mod``'s code."""
     run = mod.run
@@ -125,7 +143,7 @@ def main(argv=None) -> int:
         for it in its:
             runs = {k: m.campaign_items.compute_item(cfg[k], it) for k, m in trees.items()}
             a, b = runs[args.against], runs["this tree"]
-            d = difference(a, b, f"item {it.group}-{it.index}")
+            d = difference(a, b, f"item {it.group}-{it.index}") or encoded_difference(a, b, old.__name__)
             if d:
                 print(f"DIFFERENT: {d}")
                 return 1
@@ -134,8 +152,8 @@ def main(argv=None) -> int:
                 n_appr += len(rb.approaches)
                 if rb.search.found:
                     inputs.append((it, ra.env, rb.env, rb.search.path))
-        print(f"identity: {n_runs} runs, {n_appr} approaches of {len(its)} items equal field by field "
-              f"({args.against} against this tree)")
+        print(f"identity: {n_runs} runs, {n_appr} approaches of {len(its)} items equal field by field, and their "
+              f"archive messages byte for byte but /run/timing ({args.against} against this tree)")
         if args.rounds == 0:
             return 0
         load0 = os.getloadavg()[0]

@@ -6,7 +6,7 @@ import dataclasses
 
 import numpy as np
 
-from benchmarks.after_search_ab import difference
+from benchmarks.after_search_ab import difference, encoded_difference
 from planners.campaign_items import CampaignConfig, reproduce_run
 
 
@@ -30,6 +30,9 @@ def test_a_changed_verdict_bit_is_found_and_named():
     b = dataclasses.replace(a, approaches=(*a.approaches[:2], changed, *a.approaches[3:]))
     d = difference(a, b)
     assert d is not None and "approaches[2].verdicts[('exact', True)].clearance" in d
+    assert encoded_difference([a], [_run()], "planners") is None  # the archive messages but /run/timing
+    d = encoded_difference([a], [b], "planners")
+    assert d is not None and "differs" in d
 
 
 def test_signed_zeros_differ_nans_do_not_and_flags_count():
