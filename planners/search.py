@@ -39,7 +39,7 @@ ALGORITHMS: dict[str, Algorithm] = {
 }
 
 
-_warm_s: float | None = None
+_warm_s: dict[tuple[str, str], float] = {}  # (algorithm, risk) -> the seconds its warm-up took
 _local = threading.local()
 
 
@@ -57,27 +57,31 @@ def _workspace(n_cells: int) -> tuple:
     return ws
 
 
-def warmup() -> float:
-    """Load (or compile) the search kernel once; returns the seconds it took (0 once warm).
+def warmup(algorithm: str = "phi_star", risk: str = "node") -> float:
+    """Load (or compile) the search kernel of ``algorithm`` under ``risk`` once; returns the seconds it took (0 once warm).
 
     :func:`plan` calls it before timing its first search, so ``runtime_s`` never
-    includes numba's cache load (~0.3 s) or a first compilation (~6 s of CPU, once per install).
+    includes numba's cache load (~0.3 s) or a first compilation (~5 s of CPU, once per
+    install). Each planner and risk model has a kernel of its own
+    (:data:`planners.search_kernel.SEARCHES`): a process compiles or loads only those it runs.
     """
-    global _warm_s
-    if _warm_s is not None:
+    key = (algorithm, risk)
+    if key in _warm_s:
         return 0.0
+    code = ALGORITHMS[algorithm].code
+    mode = _k.NODE_RISK if risk == "node" else _k.SEGMENT_RISK
     t0 = time.perf_counter()
     one = np.ones((1, 1), dtype=np.uint8)
     zero = np.zeros((1, 1))
     one.setflags(write=False)  # Environment arrays are read-only: numba types them apart
     zero.setflags(write=False)
     for traced in (False, True):
-        _k.search(one, zero, 0, 0, 0, 0, 1.0, 1.0, 0.0, _k.NODE_RISK, _k.PHI_STAR, traced, *_k.new_workspace(1))
+        _k.search(one, zero, 0, 0, 0, 0, 1.0, 1.0, 0.0, mode, code, traced, *_k.new_workspace(1))
     two = np.zeros((2, 2), dtype=np.int64)  # plan()'s summaries of the path it returns, as it calls them
     path_length(two)
     _path_risk(zero, two)
-    _warm_s = time.perf_counter() - t0
-    return _warm_s
+    _warm_s[key] = time.perf_counter() - t0
+    return _warm_s[key]
 
 
 def algorithm_names() -> list[str]:
@@ -143,7 +147,7 @@ def plan(
     s = _check_cell(env, start, "start")
     t = _check_cell(env, goal, "goal")
     passable = env.passable.view(np.uint8)
-    warmup()
+    warmup(algo.name, risk)
     t0 = time.perf_counter()
     found, path, g_goal, expanded, los_checks, guard_rejects, ibuf, fbuf, n_ev = _k.search(
         passable, env.risk, s[0], s[1], t[0], t[1], kg, kh, ke,

@@ -673,223 +673,269 @@ def _reset_workspace(touched, n_touched, g, parent, closed, pos):
 
 
 # ----------------------------------------------------------------------- the search
-@njit(cache=True, nogil=True, error_model="numpy")
+def _make_search(algo, risk_mode):
+    """The compiled search of planner ``algo`` under ``risk_mode``: see :func:`search`.
+
+    ``algo`` and ``risk_mode`` are constants of the kernel (closure variables), so numba
+    prunes the branches of the other planners and risk model before it types the body
+    (its dead-branch pruning, also in the ``inline="always"`` helpers once inlined): a
+    first plan compiles only the code its planner runs, ~5 s of CPU for Phi* under node
+    risk against ~7 s for the one kernel of every planner and model this replaces, and the
+    results are the same, bit for bit (the branches pruned are those the constants never
+    take). numba caches each kernel apart (its cache key holds the closure's values).
+    """
+
+    @njit(cache=True, nogil=True, error_model="numpy")
+    def search(passable, risk, sx, sy, gx, gy, kg, kh, ke, trace,
+               g, parent, closed, pos, hcell, hf, hh, bnd, wnd, touched):
+        h, w = passable.shape
+        start = sy * w + sx
+        goal = gy * w + gx
+        nbrs = np.empty(8, dtype=np.int64)
+        flat = passable.ravel()
+        n_touched = 0
+        # The node-risk term of f, ke·E(t), is +0.0 when ke = 0 (risk is finite): skip reading E then.
+        node_risk = risk_mode == NODE_RISK and ke != 0.0
+        step_straight = kg * 1.0
+        step_diagonal = kg * math.sqrt(2.0)
+        cap = 1024 if trace else 1
+        ibuf = np.empty((cap, 6), dtype=np.int64)
+        fbuf = np.empty((cap, 2), dtype=np.float64)
+        n_ev = np.int64(0)
+        n_heap = 0
+        opened = 0  # Phi*: the open neighbours of the node being expanded (bit k)
+        lw = uw = np.int64(_NO_BOUND)  # and its bounds: windings and vectors
+        lx = ly = ux = uy = rx2 = ry2 = np.int64(0)
+        expanded = 0
+        los_checks = 0
+        guard_rejects = 0
+        found = False
+
+        # start
+        touched[n_touched] = start
+        n_touched += 1
+        g[start] = 0.0
+        parent[start] = start
+        hs = math.sqrt(float((gx - sx) ** 2 + (gy - sy) ** 2))
+        fs = kh * hs + (ke * risk[sy, sx] if risk_mode == NODE_RISK else 0.0)
+        hcell[0] = start
+        hf[0] = fs
+        hh[0] = hs
+        pos[start] = 0
+        n_heap = 1
+        if trace:
+            n_ev = _record(ibuf, fbuf, n_ev, np.int64(0), _K_PUSH, np.int64(start), np.int64(start), 0.0, fs, w)
+            n_ev = _record(ibuf, fbuf, n_ev, np.int64(0), _K_PARENT, np.int64(start), np.int64(start), 0.0, fs, w)
+
+        while n_heap > 0 and not found:
+            # The trace buffers are replaced (grown) only out here, never inside the steps' loop:
+            # numba counts references to a loop's reassigned arrays at every iteration, which
+            # would cost the untraced search about a third of its time.
+            if trace:
+                ibuf, fbuf = _trace_room(ibuf, fbuf, n_ev, np.int64(_STEP_EVENTS))
+            while n_heap > 0:
+                if trace and n_ev + _STEP_EVENTS > ibuf.shape[0]:
+                    break  # a step might not fit: grow the buffers
+                s = hcell[0]
+                fs = hf[0]  # the popped key
+                hs = hh[0]
+                n_heap -= 1
+                pos[s] = -1
+                if n_heap > 0:
+                    _heap_down(hcell, hf, hh, pos, n_heap)
+                expanded += 1
+                step = expanded
+
+                if algo == LAZY_THETA and parent[s] != s:
+                    # SetVertex: confirm the assumed line of sight, else repair from closed neighbours.
+                    p = parent[s]
+                    los_checks += 1
+                    ok = los_kernel(passable, p % w, p // w, s % w, s // w)
+                    if trace:
+                        n_ev = _record(ibuf, fbuf, n_ev, step, _K_LOS_PASS if ok else _K_LOS_FAIL,
+                                       np.int64(s), np.int64(p), np.nan, np.nan, w)
+                    if not ok:
+                        # SetVertex's repair: the best closed neighbour, or (segment risk) its parent
+                        best, best_t, n_nb = _best_closed_neighbour(
+                            s, flat, risk, risk_mode, w, h, kg, ke, step_straight, step_diagonal, g, closed, nbrs)
+                        if risk_mode == SEGMENT_RISK:
+                            best, best_t, los_checks, n_ev = _repair_via_parents(
+                                s, p, best, best_t, passable, risk, risk_mode, w, kg, ke, g, parent, nbrs, n_nb,
+                                los_checks, trace, step, ibuf, fbuf, n_ev)
+                        g[s] = best
+                        parent[s] = best_t
+                        fs = best + kh * hs + (ke * risk[s // w, s % w] if risk_mode == NODE_RISK else 0.0)
+                        if trace:
+                            n_ev = _record(ibuf, fbuf, n_ev, step, _K_PARENT, np.int64(s), np.int64(best_t), g[s], fs, w)
+                        if (risk_mode == SEGMENT_RISK and n_heap > 0
+                                and _key_less(hf[0], hh[0], np.int64(hcell[0]), fs, hs, np.int64(s))):
+                            # The repaired g can be far above the assumed one; expanding s anyway
+                            # would close it before open nodes that offer it a cheaper parent,
+                            # for good. Back into the open list, its parent now confirmed.
+                            _heap_up(hcell, hf, hh, pos, n_heap, np.int64(s), fs, hs)
+                            n_heap += 1
+                            expanded -= 1  # popped, not expanded
+                            continue
+
+                closed[s] = True
+                if trace:
+                    n_ev = _record(ibuf, fbuf, n_ev, step, _K_EXPAND, np.int64(s), np.int64(parent[s]), g[s], fs, w)
+                if s == goal:
+                    found = True
+                    break
+                sxx = s % w
+                syy = s // w
+                ps = parent[s]
+                psx = ps % w
+                psy = ps // w
+                if algo == PHI_STAR:
+                    lbk, ubk, opened = _update_bounds(s, start, parent, closed, bnd, wnd, flat, w, h)
+                    # The path-2 tests below compare directions with the bounds as vectors (doubled
+                    # coordinates from the parent) and windings, not keys: see _in_range.
+                    us = np.uint64(s)
+                    lw = np.int64(wnd[us, 0])
+                    uw = np.int64(wnd[us, 1])
+                    lx = np.int64(bnd[us, 0])
+                    ly = np.int64(bnd[us, 1])
+                    ux = np.int64(bnd[us, 2])
+                    uy = np.int64(bnd[us, 3])
+                    rx2 = 2 * (sxx - psx)  # the ray parent(s)→s
+                    ry2 = 2 * (syy - psy)
+                gs = g[s]  # neither s nor its parent (both closed) is updated below
+                gps = g[ps]
+                interior = 0 < sxx < w - 1 and 0 < syy < h - 1  # all eight neighbours inside the map
+                for k in range(8):
+                    nx = sxx + _DX[k]
+                    ny = syy + _DY[k]
+                    # _can_step, not closed, not _cuts_corner, written out: numba's IR-level inlining
+                    # of the helper costs this loop 20-25 % (measured), so the hot loop keeps it inline
+                    t = s + _DX[k] + _DY[k] * w
+                    ut = np.uint64(t)
+                    if algo == PHI_STAR:  # UpdateBounds has classified the neighbours
+                        if (opened >> k) & 1 == 0:
+                            continue
+                    else:
+                        if not interior and (nx < 0 or ny < 0 or nx >= w or ny >= h):
+                            continue
+                        if flat[ut] == 0 or closed[ut]:
+                            continue
+                        if k >= 4 and (flat[np.uint64(s + _DX[k])] == 0 or flat[np.uint64(s + _DY[k] * w)] == 0):
+                            continue
+                    gt = g[ut]
+                    if gt == np.inf:
+                        # first visit: remember the cell for the reset
+                        touched[n_touched] = t
+                        n_touched += 1
+
+                    # Choose the parent: path 2 (the parent of s) or path 1 (s itself). A line of
+                    # sight is checked only when the outcome can depend on it — when path 2 or
+                    # path 1 would improve g(t); otherwise neither branch updates t (the same
+                    # result as checking first, with fewer checks).
+                    if algo == LAZY_THETA:  # path 2 assumed; SetVertex checks it at expansion
+                        cand = ps
+                        new_g = gps + _edge_cost(risk, risk_mode, psx, psy, nx, ny, kg, ke)
+                        if risk_mode == SEGMENT_RISK and ps != s:  # path 1 may be cheaper (see below)
+                            g1 = gs + _edge_cost(risk, risk_mode, sxx, syy, nx, ny, kg, ke)
+                            if _clearly_less(g1, new_g):
+                                cand = s
+                                new_g = g1
+                        try_path2 = False
+                    else:
+                        if risk_mode == NODE_RISK:  # a neighbour step costs kg or kg·√2
+                            g1 = gs + (step_straight if k < 4 else step_diagonal)
+                        else:
+                            g1 = gs + _edge_cost(risk, risk_mode, sxx, syy, nx, ny, kg, ke)
+                        cand = s
+                        new_g = g1
+                        try_path2 = (algo == BASIC_THETA and ps != s) or (algo == PHI_STAR and s != start)
+                    if try_path2 and algo == PHI_STAR:
+                        # Phi*: path 2 only within the angle range. Tested first: outside it t can
+                        # only take path 1, whose test (g1 < g(t)) needs no g2.
+                        try_path2 = _in_range(lw, lx, ly, uw, ux, uy, rx2, ry2, 2 * (nx - psx), 2 * (ny - psy))
+                    g2 = np.inf  # read only where path 2 is tried, which sets it first
+                    if try_path2:
+                        g2 = gps + _edge_cost(risk, risk_mode, psx, psy, nx, ny, kg, ke)
+                        if g2 >= gt and g1 >= gt:
+                            continue
+                        if risk_mode == SEGMENT_RISK and _clearly_less(g1, g2):
+                            # The published rule takes path 2 whenever it is visible, which is
+                            # right only under the triangle inequality; integrated risk breaks
+                            # it (a shortcut over risky cells), so keep the cheaper path.
+                            try_path2 = False
+                    if try_path2:
+                        los_checks += 1
+                        ok = los_kernel(passable, psx, psy, nx, ny)
+                        if trace:
+                            n_ev = _record(ibuf, fbuf, n_ev, step, _K_LOS_PASS if ok else _K_LOS_FAIL,
+                                           np.int64(t), np.int64(ps), np.nan, np.nan, w)
+                        if ok:
+                            cand = ps
+                            new_g = g2
+                        elif algo == PHI_STAR:
+                            guard_rejects += 1
+                    if new_g < gt:
+                        g[ut] = new_g
+                        parent[ut] = cand
+                        i = pos[ut]
+                        if i < 0:  # not open: first visit (an unvisited cell's g is inf), H is fixed per cell
+                            ht = math.sqrt(float((gx - nx) ** 2 + (gy - ny) ** 2))
+                            i = n_heap
+                            n_heap += 1
+                            kind = _K_PUSH
+                        else:
+                            ht = hh[i]
+                            kind = _K_UPDATE
+                        ft = new_g + kh * ht + (ke * risk[ny, nx] if node_risk else 0.0)
+                        _heap_up(hcell, hf, hh, pos, i, t, ft, ht)
+                        if trace:
+                            n_ev = _record(ibuf, fbuf, n_ev, step, kind, np.int64(t), np.int64(cand), new_g, ft, w)
+                            n_ev = _record(ibuf, fbuf, n_ev, step, _K_PARENT, np.int64(t), np.int64(cand), new_g, ft, w)
+
+        if found:
+            path = _extract_path(parent, start, goal, w)
+            g_goal = g[goal]
+        else:
+            path = np.empty((0, 2), dtype=np.int64)
+            g_goal = np.inf
+        _reset_workspace(touched, n_touched, g, parent, closed, pos)
+        return found, path, g_goal, expanded, los_checks, guard_rejects, ibuf, fbuf, n_ev
+
+    return search
+
+
+# The compiled searches, one per (planner, risk model): module globals, so that
+# tools.compile_note finds them (it guards every planners kernel it finds in a module).
+_search_a_star_node = _make_search(A_STAR, NODE_RISK)
+_search_a_star_segment = _make_search(A_STAR, SEGMENT_RISK)
+_search_basic_theta_node = _make_search(BASIC_THETA, NODE_RISK)
+_search_basic_theta_segment = _make_search(BASIC_THETA, SEGMENT_RISK)
+_search_lazy_theta_node = _make_search(LAZY_THETA, NODE_RISK)
+_search_lazy_theta_segment = _make_search(LAZY_THETA, SEGMENT_RISK)
+_search_phi_star_node = _make_search(PHI_STAR, NODE_RISK)
+_search_phi_star_segment = _make_search(PHI_STAR, SEGMENT_RISK)
+
+#: The compiled search of each ``(planner code, risk model)``.
+SEARCHES = {
+    (A_STAR, NODE_RISK): _search_a_star_node,
+    (A_STAR, SEGMENT_RISK): _search_a_star_segment,
+    (BASIC_THETA, NODE_RISK): _search_basic_theta_node,
+    (BASIC_THETA, SEGMENT_RISK): _search_basic_theta_segment,
+    (LAZY_THETA, NODE_RISK): _search_lazy_theta_node,
+    (LAZY_THETA, SEGMENT_RISK): _search_lazy_theta_segment,
+    (PHI_STAR, NODE_RISK): _search_phi_star_node,
+    (PHI_STAR, SEGMENT_RISK): _search_phi_star_segment,
+}
+
+
 def search(passable, risk, sx, sy, gx, gy, kg, kh, ke, risk_mode, algo, trace,
            g, parent, closed, pos, hcell, hf, hh, bnd, wnd, touched):
-    """Best-first search from (sx, sy) to (gx, gy) on cell centres.
+    """Best-first search from (sx, sy) to (gx, gy) on cell centres, planner ``algo`` under ``risk_mode``.
 
     The per-cell arrays come from :func:`new_workspace` (clean) and are clean again on
     return. Returns ``(found, path (k×2 int64), g_goal, expanded, los_checks,
     guard_rejects, ibuf, fbuf, n_events)``; ``guard_rejects`` counts Phi* path-2
     candidates admitted by the angle range but refused by the exact line-of-sight guard.
+    Runs the compiled search of :data:`SEARCHES` for ``(algo, risk_mode)``.
     """
-    h, w = passable.shape
-    start = sy * w + sx
-    goal = gy * w + gx
-    nbrs = np.empty(8, dtype=np.int64)
-    flat = passable.ravel()
-    n_touched = 0
-    # The node-risk term of f, ke·E(t), is +0.0 when ke = 0 (risk is finite): skip reading E then.
-    node_risk = risk_mode == NODE_RISK and ke != 0.0
-    step_straight = kg * 1.0
-    step_diagonal = kg * math.sqrt(2.0)
-    cap = 1024 if trace else 1
-    ibuf = np.empty((cap, 6), dtype=np.int64)
-    fbuf = np.empty((cap, 2), dtype=np.float64)
-    n_ev = np.int64(0)
-    n_heap = 0
-    opened = 0  # Phi*: the open neighbours of the node being expanded (bit k)
-    lw = uw = np.int64(_NO_BOUND)  # and its bounds: windings and vectors
-    lx = ly = ux = uy = rx2 = ry2 = np.int64(0)
-    expanded = 0
-    los_checks = 0
-    guard_rejects = 0
-    found = False
-
-    # start
-    touched[n_touched] = start
-    n_touched += 1
-    g[start] = 0.0
-    parent[start] = start
-    hs = math.sqrt(float((gx - sx) ** 2 + (gy - sy) ** 2))
-    fs = kh * hs + (ke * risk[sy, sx] if risk_mode == NODE_RISK else 0.0)
-    hcell[0] = start
-    hf[0] = fs
-    hh[0] = hs
-    pos[start] = 0
-    n_heap = 1
-    if trace:
-        n_ev = _record(ibuf, fbuf, n_ev, np.int64(0), _K_PUSH, np.int64(start), np.int64(start), 0.0, fs, w)
-        n_ev = _record(ibuf, fbuf, n_ev, np.int64(0), _K_PARENT, np.int64(start), np.int64(start), 0.0, fs, w)
-
-    while n_heap > 0 and not found:
-        # The trace buffers are replaced (grown) only out here, never inside the steps' loop:
-        # numba counts references to a loop's reassigned arrays at every iteration, which
-        # would cost the untraced search about a third of its time.
-        if trace:
-            ibuf, fbuf = _trace_room(ibuf, fbuf, n_ev, np.int64(_STEP_EVENTS))
-        while n_heap > 0:
-            if trace and n_ev + _STEP_EVENTS > ibuf.shape[0]:
-                break  # a step might not fit: grow the buffers
-            s = hcell[0]
-            fs = hf[0]  # the popped key
-            hs = hh[0]
-            n_heap -= 1
-            pos[s] = -1
-            if n_heap > 0:
-                _heap_down(hcell, hf, hh, pos, n_heap)
-            expanded += 1
-            step = expanded
-
-            if algo == LAZY_THETA and parent[s] != s:
-                # SetVertex: confirm the assumed line of sight, else repair from closed neighbours.
-                p = parent[s]
-                los_checks += 1
-                ok = los_kernel(passable, p % w, p // w, s % w, s // w)
-                if trace:
-                    n_ev = _record(ibuf, fbuf, n_ev, step, _K_LOS_PASS if ok else _K_LOS_FAIL,
-                                   np.int64(s), np.int64(p), np.nan, np.nan, w)
-                if not ok:
-                    # SetVertex's repair: the best closed neighbour, or (segment risk) its parent
-                    best, best_t, n_nb = _best_closed_neighbour(
-                        s, flat, risk, risk_mode, w, h, kg, ke, step_straight, step_diagonal, g, closed, nbrs)
-                    if risk_mode == SEGMENT_RISK:
-                        best, best_t, los_checks, n_ev = _repair_via_parents(
-                            s, p, best, best_t, passable, risk, risk_mode, w, kg, ke, g, parent, nbrs, n_nb,
-                            los_checks, trace, step, ibuf, fbuf, n_ev)
-                    g[s] = best
-                    parent[s] = best_t
-                    fs = best + kh * hs + (ke * risk[s // w, s % w] if risk_mode == NODE_RISK else 0.0)
-                    if trace:
-                        n_ev = _record(ibuf, fbuf, n_ev, step, _K_PARENT, np.int64(s), np.int64(best_t), g[s], fs, w)
-                    if (risk_mode == SEGMENT_RISK and n_heap > 0
-                            and _key_less(hf[0], hh[0], np.int64(hcell[0]), fs, hs, np.int64(s))):
-                        # The repaired g can be far above the assumed one; expanding s anyway
-                        # would close it before open nodes that offer it a cheaper parent,
-                        # for good. Back into the open list, its parent now confirmed.
-                        _heap_up(hcell, hf, hh, pos, n_heap, np.int64(s), fs, hs)
-                        n_heap += 1
-                        expanded -= 1  # popped, not expanded
-                        continue
-
-            closed[s] = True
-            if trace:
-                n_ev = _record(ibuf, fbuf, n_ev, step, _K_EXPAND, np.int64(s), np.int64(parent[s]), g[s], fs, w)
-            if s == goal:
-                found = True
-                break
-            sxx = s % w
-            syy = s // w
-            ps = parent[s]
-            psx = ps % w
-            psy = ps // w
-            if algo == PHI_STAR:
-                lbk, ubk, opened = _update_bounds(s, start, parent, closed, bnd, wnd, flat, w, h)
-                # The path-2 tests below compare directions with the bounds as vectors (doubled
-                # coordinates from the parent) and windings, not keys: see _in_range.
-                us = np.uint64(s)
-                lw = np.int64(wnd[us, 0])
-                uw = np.int64(wnd[us, 1])
-                lx = np.int64(bnd[us, 0])
-                ly = np.int64(bnd[us, 1])
-                ux = np.int64(bnd[us, 2])
-                uy = np.int64(bnd[us, 3])
-                rx2 = 2 * (sxx - psx)  # the ray parent(s)→s
-                ry2 = 2 * (syy - psy)
-            gs = g[s]  # neither s nor its parent (both closed) is updated below
-            gps = g[ps]
-            interior = 0 < sxx < w - 1 and 0 < syy < h - 1  # all eight neighbours inside the map
-            for k in range(8):
-                nx = sxx + _DX[k]
-                ny = syy + _DY[k]
-                # _can_step, not closed, not _cuts_corner, written out: numba's IR-level inlining
-                # of the helper costs this loop 20-25 % (measured), so the hot loop keeps it inline
-                t = s + _DX[k] + _DY[k] * w
-                ut = np.uint64(t)
-                if algo == PHI_STAR:  # UpdateBounds has classified the neighbours
-                    if (opened >> k) & 1 == 0:
-                        continue
-                else:
-                    if not interior and (nx < 0 or ny < 0 or nx >= w or ny >= h):
-                        continue
-                    if flat[ut] == 0 or closed[ut]:
-                        continue
-                    if k >= 4 and (flat[np.uint64(s + _DX[k])] == 0 or flat[np.uint64(s + _DY[k] * w)] == 0):
-                        continue
-                gt = g[ut]
-                if gt == np.inf:
-                    # first visit: remember the cell for the reset
-                    touched[n_touched] = t
-                    n_touched += 1
-
-                # Choose the parent: path 2 (the parent of s) or path 1 (s itself). A line of
-                # sight is checked only when the outcome can depend on it — when path 2 or
-                # path 1 would improve g(t); otherwise neither branch updates t (the same
-                # result as checking first, with fewer checks).
-                if algo == LAZY_THETA:  # path 2 assumed; SetVertex checks it at expansion
-                    cand = ps
-                    new_g = gps + _edge_cost(risk, risk_mode, psx, psy, nx, ny, kg, ke)
-                    if risk_mode == SEGMENT_RISK and ps != s:  # path 1 may be cheaper (see below)
-                        g1 = gs + _edge_cost(risk, risk_mode, sxx, syy, nx, ny, kg, ke)
-                        if _clearly_less(g1, new_g):
-                            cand = s
-                            new_g = g1
-                    try_path2 = False
-                else:
-                    if risk_mode == NODE_RISK:  # a neighbour step costs kg or kg·√2
-                        g1 = gs + (step_straight if k < 4 else step_diagonal)
-                    else:
-                        g1 = gs + _edge_cost(risk, risk_mode, sxx, syy, nx, ny, kg, ke)
-                    cand = s
-                    new_g = g1
-                    try_path2 = (algo == BASIC_THETA and ps != s) or (algo == PHI_STAR and s != start)
-                if try_path2 and algo == PHI_STAR:
-                    # Phi*: path 2 only within the angle range. Tested first: outside it t can
-                    # only take path 1, whose test (g1 < g(t)) needs no g2.
-                    try_path2 = _in_range(lw, lx, ly, uw, ux, uy, rx2, ry2, 2 * (nx - psx), 2 * (ny - psy))
-                if try_path2:
-                    g2 = gps + _edge_cost(risk, risk_mode, psx, psy, nx, ny, kg, ke)
-                    if g2 >= gt and g1 >= gt:
-                        continue
-                    if risk_mode == SEGMENT_RISK and _clearly_less(g1, g2):
-                        # The published rule takes path 2 whenever it is visible, which is
-                        # right only under the triangle inequality; integrated risk breaks
-                        # it (a shortcut over risky cells), so keep the cheaper path.
-                        try_path2 = False
-                if try_path2:
-                    los_checks += 1
-                    ok = los_kernel(passable, psx, psy, nx, ny)
-                    if trace:
-                        n_ev = _record(ibuf, fbuf, n_ev, step, _K_LOS_PASS if ok else _K_LOS_FAIL,
-                                       np.int64(t), np.int64(ps), np.nan, np.nan, w)
-                    if ok:
-                        cand = ps
-                        new_g = g2
-                    elif algo == PHI_STAR:
-                        guard_rejects += 1
-                if new_g < gt:
-                    g[ut] = new_g
-                    parent[ut] = cand
-                    i = pos[ut]
-                    if i < 0:  # not open: first visit (an unvisited cell's g is inf), H is fixed per cell
-                        ht = math.sqrt(float((gx - nx) ** 2 + (gy - ny) ** 2))
-                        i = n_heap
-                        n_heap += 1
-                        kind = _K_PUSH
-                    else:
-                        ht = hh[i]
-                        kind = _K_UPDATE
-                    ft = new_g + kh * ht + (ke * risk[ny, nx] if node_risk else 0.0)
-                    _heap_up(hcell, hf, hh, pos, i, t, ft, ht)
-                    if trace:
-                        n_ev = _record(ibuf, fbuf, n_ev, step, kind, np.int64(t), np.int64(cand), new_g, ft, w)
-                        n_ev = _record(ibuf, fbuf, n_ev, step, _K_PARENT, np.int64(t), np.int64(cand), new_g, ft, w)
-
-    if found:
-        path = _extract_path(parent, start, goal, w)
-        g_goal = g[goal]
-    else:
-        path = np.empty((0, 2), dtype=np.int64)
-        g_goal = np.inf
-    _reset_workspace(touched, n_touched, g, parent, closed, pos)
-    return found, path, g_goal, expanded, los_checks, guard_rejects, ibuf, fbuf, n_ev
+    return SEARCHES[algo, risk_mode](passable, risk, sx, sy, gx, gy, kg, kh, ke, trace,
+                                     g, parent, closed, pos, hcell, hf, hh, bnd, wnd, touched)

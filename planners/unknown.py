@@ -362,7 +362,7 @@ def fly(
         raise PlanningError(f"max_moves: expected a non-negative int, got {max_moves!r}", argument="max_moves")
     initial = initial_knowledge(env, known_fraction, seed)
 
-    warmup()
+    warmup("phi_star" if algorithm == INCREMENTAL else algorithm, risk)  # the scratch planner's search kernel
     if algorithm == INCREMENTAL:
         _warmup_incremental()
     known = KnownMap(env)

@@ -41,13 +41,14 @@ try:
 except ImportError:  # not POSIX: no locks, so no child (one process compiles everything)
     fcntl = None  # type: ignore[assignment]
 
-__all__ = ["PLAN_KERNELS", "APPROACH_KERNELS", "uncached_kernels", "note_first_compilation", "prepare_plan_kernels"]
+__all__ = ["PLAN_KERNELS", "APPROACH_KERNELS", "plan_kernels", "uncached_kernels", "note_first_compilation", "prepare_plan_kernels"]
 
-#: The kernels a ``plan`` calls from Python (module, function): the search, the Bézier
+#: The kernels a ``plan`` calls from Python (module, function), with the default planner and
+#: risk model (Phi*, node risk; see :func:`plan_kernels`): the search, the Bézier
 #: construction, the sampling with both validators (each judging both safety settings) in
 #: one kernel, and the shape metrics. Their callees compile with them.
 PLAN_KERNELS = (
-    ("planners.search_kernel", "search"),
+    ("planners.search_kernel", "_search_phi_star_node"),
     ("planners.bezier", "_construct_kernel"),
     ("planners.validate", "_judge_kernel"),
     ("planners.metrics", "_metrics_kernel"),
@@ -55,7 +56,31 @@ PLAN_KERNELS = (
 #: The kernels of :data:`PLAN_KERNELS` that run after the search: compiled in the child process.
 APPROACH_KERNELS = PLAN_KERNELS[1:]
 
+
+def plan_kernels(algorithm: str = "phi_star", risk: str = "node") -> tuple[tuple[str, str], ...]:
+    """:data:`PLAN_KERNELS` of a plan with ``algorithm`` under ``risk``: each pair has a search kernel of its own."""
+    from planners.search import ALGORITHMS
+    from planners import search_kernel as k
+
+    key = (ALGORITHMS[algorithm].code, k.NODE_RISK if risk == "node" else k.SEGMENT_RISK)
+    name = next(n for n, v in vars(k).items() if n.startswith("_search_") and v is k.SEARCHES[key])
+    return (("planners.search_kernel", name),) + APPROACH_KERNELS
+
+
 _noted = False
+
+
+def _cache_entries(dispatcher) -> list:
+    """The keys of numba's cache index that hold ``dispatcher``'s code (raises where numba's internals differ).
+
+    A kernel made in a closure shares its index file with the others made by the same code
+    (the search of each planner, :func:`planners.search_kernel._make_search`); numba keys
+    each entry with hashes of the bytecode and of the closure's values, which tell them apart.
+    """
+    cache = dispatcher._cache
+    index = cache._cache_file._load_index()  # {} when missing or stale
+    mine = cache._index_key(None, dispatcher.targetctx.codegen())[2]  # (bytecode hash, closure hash)
+    return [key for key in index if key[2] == mine]
 
 
 def _cached(dispatcher) -> bool | None:
@@ -63,10 +88,9 @@ def _cached(dispatcher) -> bool | None:
     try:
         if dispatcher.signatures:  # compiled or loaded in this process already
             return True
-        index = dispatcher._cache._cache_file._load_index()  # {} when missing or stale
+        return bool(_cache_entries(dispatcher))
     except Exception:  # a numba whose cache internals differ: say nothing rather than guess
         return None
-    return bool(index)
 
 
 def uncached_kernels(kernels=PLAN_KERNELS) -> list[str]:
@@ -250,17 +274,24 @@ def _spare_cpu() -> bool:
     return min(idle, cpus) - 1 > 0.25
 
 
-def prepare_plan_kernels(stream=None, meanwhile=None) -> bool:
-    """Load the kernels a plan calls, or on a first run compile them (note on stderr, two processes).
+def prepare_plan_kernels(stream=None, meanwhile=None, algorithm: str = "phi_star", risk: str = "node") -> bool:
+    """Load the kernels a plan with ``algorithm`` under ``risk`` calls, or on a first run compile them (note on stderr, two processes).
 
     Returns whether a child process shared the compilation and ended well. Whatever it
     leaves uncompiled, this process compiles, as without it. ``meanwhile`` (a callable, or
     None) is other work of the command's that this process does meanwhile, on a first
     run with a child only (first, while the child starts).
     """
-    from planners.search import warmup
+    from planners.cost import RISK_MODELS
+    from planners.search import ALGORITHMS, warmup as _warmup
 
-    note_first_compilation(stream=stream)
+    if algorithm not in ALGORITHMS or risk not in RISK_MODELS:  # the plan will refuse them, in its own words
+        algorithm, risk = "phi_star", "node"
+
+    def warmup() -> None:
+        _warmup(algorithm, risk)
+
+    note_first_compilation(plan_kernels(algorithm, risk), stream=stream)
     if fcntl is None or not uncached_kernels(APPROACH_KERNELS) or not _spare_cpu():
         warmup()
         return False

@@ -220,14 +220,14 @@ def run(args: argparse.Namespace) -> int:
         if args.campaign_size is None:
             raise UsageError("--campaign-seed: give the grid size of the run too (--campaign-size N)")
         density = {} if args.density is None else {"density": args.density}
-        prepare_plan_kernels(meanwhile=_recording_imports(args))
+        prepare_plan_kernels(meanwhile=_recording_imports(args), algorithm=args.algorithm, risk=args.risk)
         run_ = reproduce_run(args.campaign_seed, args.index, size=args.campaign_size, algorithm=args.algorithm,
                              trace=not args.no_trace, risk=args.risk, buffer=args.buffer, altitude=args.altitude,
                              **weights, **density)
         return _finish(args, run_)
     env, start, goal, env_config = environment_from_args(args)
     config.update(env_config)
-    prepare_plan_kernels(meanwhile=_recording_imports(args))
+    prepare_plan_kernels(meanwhile=_recording_imports(args), algorithm=args.algorithm, risk=args.risk)
     run_ = make_run(env, start, goal, algorithm=args.algorithm, risk=args.risk,
                     trace=not args.no_trace, config=config, **weights)
     return _finish(args, run_)

@@ -41,7 +41,7 @@ def test_the_note_is_printed_once_and_only_when_something_will_compile(monkeypat
     monkeypatch.setattr(note, "_noted", False)
     monkeypatch.setattr(note, "uncached_kernels", lambda kernels=None: [])
     assert note.note_first_compilation() is False and capsys.readouterr().err == ""
-    monkeypatch.setattr(note, "uncached_kernels", lambda kernels=None: ["planners.search_kernel.search"])
+    monkeypatch.setattr(note, "uncached_kernels", lambda kernels=None: ["planners.search_kernel._search_phi_star_node"])
     assert note.note_first_compilation() is True
     assert note.note_first_compilation() is False
     assert capsys.readouterr().err.count("compiling the planners with numba") == 1
@@ -93,7 +93,7 @@ for m in pkgutil.iter_modules(planners.__path__):
     mod = importlib.import_module("planners." + m.name)
     for k, v in vars(mod).items():
         if hasattr(v, "_cache") and getattr(v, "__module__", None) == mod.__name__:
-            out["entries"][f"{mod.__name__}.{k}"] = len(v._cache._cache_file._load_index())
+            out["entries"][f"{mod.__name__}.{k}"] = len(note._cache_entries(v))
 print(json.dumps(out))
 """
 
@@ -144,7 +144,11 @@ def test_a_first_plan_compiles_each_kernel_once_shared_by_two_processes(tmp_path
     assert len(set(ours(parent))) == len(ours(parent)) and len(set(ours(child))) == len(ours(child))
     assert not set(ours(parent)) & set(ours(child)), set(ours(parent)) & set(ours(child))
     name = lambda names: {n.split("(")[0] for n in names}  # noqa: E731
-    assert "planners.search_kernel.search" in name(parent) and "planners.bezier._construct_kernel" in name(child)
+    # the search of the first plan's planner and risk model (Phi*, node risk: one of the eight
+    # kernels, once — the duplicate check above), with Phi*'s own bound update
+    assert "planners.search_kernel._make_search.<locals>.search" in name(parent)
+    assert "planners.search_kernel._update_bounds" in name(parent)
+    assert "planners.bezier._construct_kernel" in name(child)
     approach = {f"{m}.{n}" for m, n in APPROACH_KERNELS}
     assert approach <= name(parent) | name(child) and approach & name(child)
     # each approach kernel: loaded by the run (a hit) or compiled here during prepare, never compiled by the run
@@ -155,8 +159,10 @@ def test_a_first_plan_compiles_each_kernel_once_shared_by_two_processes(tmp_path
 
 def _one_signature_each(out: dict) -> None:
     compiled = {k: n for k, n in out["entries"].items() if n}
-    assert {"planners.search_kernel.search", "planners.search_kernel._emit", "planners.validate._push",
-            "planners.line_of_sight._walk", "planners.incremental_phi_star._relax"} <= set(compiled)
+    searches = {f"planners.search_kernel._search_{a}_{r}" for a in ("a_star", "basic_theta", "lazy_theta", "phi_star")
+                for r in ("node", "segment")}  # one kernel per planner and risk model, each planned above
+    assert searches | {"planners.search_kernel._emit", "planners.validate._push",
+                       "planners.line_of_sight._walk", "planners.incremental_phi_star._relax"} <= set(compiled)
     # deliberate pairs (docs/design.md): the line-of-sight walk for transposed = False and True;
     # the heap helpers for the hot loop's int32 index beside an int64 (or literal 0) one
     pairs = {"planners.line_of_sight._walk", "planners.search_kernel._sift_up", "planners.search_kernel._sift_down"}
@@ -306,5 +312,5 @@ def test_without_a_spare_cpu_this_process_compiles_everything(monkeypatch):
     monkeypatch.setattr(note, "uncached_kernels", lambda kernels=None: ["planners.validate._merge"])
     monkeypatch.setattr(note, "_spare_cpu", lambda: False)
     monkeypatch.setattr(note, "_start_child", lambda: pytest.fail("a child was started"))
-    monkeypatch.setattr(planners.search, "warmup", lambda: warmed.append(1))
-    assert note.prepare_plan_kernels() is False and warmed == [1]
+    monkeypatch.setattr(planners.search, "warmup", lambda *planner: warmed.append(planner))
+    assert note.prepare_plan_kernels() is False and warmed == [("phi_star", "node")]
