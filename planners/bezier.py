@@ -599,7 +599,7 @@ class Trajectory(ValueEq):
         return s[1], s[2]
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, no_cfunc_wrapper=True)
 def _point(ctrl: np.ndarray, deg: np.ndarray, i: int, u: float) -> tuple[float, float]:
     """``P_i(u)``: Eq. 6 for a linear piece, Eq. 7 in Bernstein form for a quadratic one."""
     s = 1.0 - u
@@ -609,7 +609,7 @@ def _point(ctrl: np.ndarray, deg: np.ndarray, i: int, u: float) -> tuple[float, 
             s * s * ctrl[i, 0, 1] + 2.0 * s * u * ctrl[i, 1, 1] + u * u * ctrl[i, 2, 1])
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, no_cfunc_wrapper=True)
 def _evaluate(ctrl: np.ndarray, deg: np.ndarray, idx: np.ndarray, t: np.ndarray) -> np.ndarray:
     out = np.empty((idx.shape[0], 2))
     for k in range(idx.shape[0]):
@@ -617,7 +617,7 @@ def _evaluate(ctrl: np.ndarray, deg: np.ndarray, idx: np.ndarray, t: np.ndarray)
     return out
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, no_cfunc_wrapper=True)
 def _arc_length(power: np.ndarray, deg: np.ndarray, i: int) -> float:
     """:func:`quadratic_arc_length` of piece ``i`` from its power coefficients (same formulas and cases)."""
     bx, by, cx, cy = power[i, 1, 0], power[i, 1, 1], power[i, 2, 0], power[i, 2, 1]
@@ -651,7 +651,7 @@ def _arc_length(power: np.ndarray, deg: np.ndarray, i: int) -> float:
     return res
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, no_cfunc_wrapper=True)
 def _arc_lengths(power: np.ndarray, deg: np.ndarray) -> np.ndarray:
     """:func:`_arc_length` of every piece."""
     out = np.empty(power.shape[0])
@@ -660,7 +660,7 @@ def _arc_lengths(power: np.ndarray, deg: np.ndarray) -> np.ndarray:
     return out
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, no_cfunc_wrapper=True)
 def _sample_kernel(ctrl: np.ndarray, deg: np.ndarray, power: np.ndarray):
     """Arc lengths of the ``n`` pieces and the ``m`` samples of the module docstring:
     ``(floats, piece)``, ``floats`` packing the lengths, the points (m×2) and their ``t``."""
@@ -691,7 +691,7 @@ def _sample_kernel(ctrl: np.ndarray, deg: np.ndarray, power: np.ndarray):
     return fl, idx
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, no_cfunc_wrapper=True)
 def _construct_kernel(path: np.ndarray, F: np.ndarray, counts: np.ndarray):
     """:func:`construct` on flat fractions ``F`` (``counts[s]`` of them for path segment ``s``).
 

@@ -53,7 +53,7 @@ def check_risk(risk) -> str:
     return risk
 
 
-@njit(cache=True, nogil=True, error_model="numpy")
+@njit(cache=True, nogil=True, error_model="numpy", no_cfunc_wrapper=True)
 def segment_risk(risk: np.ndarray, x0: int, y0: int, x1: int, y1: int) -> float:
     """∫ cell risk ds along the segment between centres (length inside each cell × its risk).
 
@@ -94,7 +94,7 @@ def segment_risk(risk: np.ndarray, x0: int, y0: int, x1: int, y1: int) -> float:
     return total * length
 
 
-@njit(cache=True, nogil=True, error_model="numpy")
+@njit(cache=True, nogil=True, error_model="numpy", no_cfunc_wrapper=True)
 def _path_length(path) -> float:
     total = 0.0
     for k in range(1, path.shape[0]):
@@ -102,7 +102,7 @@ def _path_length(path) -> float:
     return total
 
 
-@njit(cache=True, nogil=True, error_model="numpy")
+@njit(cache=True, nogil=True, error_model="numpy", no_cfunc_wrapper=True)
 def _path_risk(risk, path) -> float:
     total = 0.0
     for k in range(1, path.shape[0]):

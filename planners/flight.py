@@ -242,7 +242,7 @@ def _tangent(B: np.ndarray, C: np.ndarray, t: float, *, forward: bool) -> np.nda
     return d / n
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, no_cfunc_wrapper=True)
 def _reach(u: float, ds: float, kappa: float, a: float) -> float:
     """Largest ``u'`` with ``((u' - u) / (2 ds))² + (u' κ)² <= a²`` (reachable from ``u``; also braking to ``u``)."""
     if kappa > 0.0:
@@ -257,7 +257,7 @@ def _reach(u: float, ds: float, kappa: float, a: float) -> float:
     return (alpha * u + math.sqrt(disc)) / (alpha + k2)
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, no_cfunc_wrapper=True)
 def _passes(ds: np.ndarray, kbar: np.ndarray, ulim: np.ndarray, a: float) -> np.ndarray:
     """The forward-backward passes on ``u = v²`` (module docstring); ``ulim`` caps each node."""
     n = ulim.shape[0]

@@ -74,7 +74,7 @@ def new_state(n_cells: int) -> tuple:
     )
 
 
-@njit(cache=True, nogil=True, error_model="numpy")
+@njit(cache=True, nogil=True, error_model="numpy", no_cfunc_wrapper=True)
 def _heap_remove(heap, pos, nh, c, fkey, hkey):
     i = pos[c]
     n = nh[0] - 1
@@ -89,7 +89,7 @@ def _heap_remove(heap, pos, nh, c, fkey, hkey):
     _sift_down(heap, pos, pos[last], n, fkey, hkey)
 
 
-@njit(cache=True, nogil=True, error_model="numpy")
+@njit(cache=True, nogil=True, error_model="numpy", no_cfunc_wrapper=True)
 def _clear_subtree(v, root, w, h, g, fkey, parent, local, closed, pos, heap, bnd, wnd, mark, nh, hkey, stack, cleared, n_cleared):
     """Reset ``v`` and every cell below it in the local tree; appends them to ``cleared``."""
     if g[v] == np.inf or v == root:
@@ -128,7 +128,7 @@ def _clear_subtree(v, root, w, h, g, fkey, parent, local, closed, pos, heap, bnd
     return n_cleared
 
 
-@njit(cache=True, nogil=True, error_model="numpy")
+@njit(cache=True, nogil=True, error_model="numpy", no_cfunc_wrapper=True)
 def _relax(s, k, root, passable, risk, w, tx, ty, kg, kh, ke, km, g, fkey, hkey, parent, local, pos, heap, lbk, ubk, nh,
            counts, trace, ibuf, fbuf, n_ev, step):
     """Phi*'s UpdateVertex(s, s + direction k): path 2 inside the angle range and in sight, else path 1.
@@ -205,7 +205,7 @@ def _step_ok(flat, s, k, w, h):
     return True
 
 
-@njit(cache=True, nogil=True, error_model="numpy")
+@njit(cache=True, nogil=True, error_model="numpy", no_cfunc_wrapper=True)
 def replan(passable, risk, rx, ry, tx, ty, kg, kh, ke, fresh, changed, trace,
            g, fkey, hkey, parent, local, closed, pos, heap, bnd, wnd, mark, nh, kmv):
     """Search (``fresh``) or repair the tree rooted at the goal ``(rx, ry)`` toward the target ``(tx, ty)``.

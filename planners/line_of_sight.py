@@ -27,7 +27,7 @@ def _blocked(passable, major: int, minor: int, transposed: bool) -> bool:
     return passable[minor, major] == 0
 
 
-@njit(cache=True, nogil=True, error_model="numpy")
+@njit(cache=True, nogil=True, error_model="numpy", no_cfunc_wrapper=True)
 def _walk(passable, a0: int, b0: int, da: int, db: int, sb: int, transposed: bool) -> bool:
     """Supercover walk along the major axis ``a`` (``da >= db >= 0``; ``sb`` = ±1 the minor direction).
 
@@ -63,7 +63,7 @@ def _walk(passable, a0: int, b0: int, da: int, db: int, sb: int, transposed: boo
     return True
 
 
-@njit(cache=True, nogil=True, error_model="numpy")
+@njit(cache=True, nogil=True, error_model="numpy", no_cfunc_wrapper=True)
 def los_kernel(passable: np.ndarray, x0: int, y0: int, x1: int, y1: int) -> bool:
     """True iff the segment between centres (x0,y0)-(x1,y1) touches only passable cells.
 

@@ -76,7 +76,7 @@ class ShapeMetrics(ValueEq):
     c2: bool
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, no_cfunc_wrapper=True)
 def _hull_bound(ax: float, ay: float, mx: float, my: float, bx: float, by: float,
                 poly: np.ndarray, segs: np.ndarray, ns: int) -> tuple[float, float, float]:
     """For the triangle ``(a, m, b)``: ``f(a)``, ``f(b)`` and ``min_j max_v d_j(v)`` over its
@@ -108,7 +108,7 @@ def _hull_bound(ax: float, ay: float, mx: float, my: float, bx: float, by: float
     return np.sqrt(fa), np.sqrt(fb), np.sqrt(ub)
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, no_cfunc_wrapper=True)
 def _blossom(ctrl: np.ndarray, i: int, u: float, v: float) -> tuple[float, float]:
     """The polar form of quadratic piece ``i``: ``P[u, u] = P(u)``, and ``P(u)``, ``P[u, v]``,
     ``P(v)`` are the control points of its sub-arc on ``[u, v]`` (a linear piece's middle
@@ -118,7 +118,7 @@ def _blossom(ctrl: np.ndarray, i: int, u: float, v: float) -> tuple[float, float
             a * ctrl[i, 0, 1] + b * ctrl[i, 1, 1] + c * ctrl[i, 2, 1])
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, no_cfunc_wrapper=True)
 def _subarc(ctrl: np.ndarray, i: int, t0: float, t1: float, poly: np.ndarray, segs: np.ndarray,
             ns: int) -> tuple[float, float, float]:
     """:func:`_hull_bound` of the control triangle of piece ``i`` on ``[t0, t1]``."""
@@ -128,7 +128,7 @@ def _subarc(ctrl: np.ndarray, i: int, t0: float, t1: float, poly: np.ndarray, se
     return _hull_bound(ax, ay, mx, my, bx, by, poly, segs, ns)
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, no_cfunc_wrapper=True)
 def _near_segments(ctrl: np.ndarray, i: int, poly: np.ndarray, ub: float, out: np.ndarray) -> int:
     """The segments of ``poly`` that can attain a minimum of :func:`_hull_bound` on a sub-arc of
     piece ``i`` (written to ``out``; their count returned), given ``ub``, that bound on the
@@ -154,7 +154,7 @@ def _near_segments(ctrl: np.ndarray, i: int, poly: np.ndarray, ub: float, out: n
     return m
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, no_cfunc_wrapper=True)
 def _max_deviation_kernel(ctrl: np.ndarray, poly: np.ndarray, tol: float) -> float:
     """``max_t dist(P(t), poly)`` over all pieces, attained and at most ``tol`` below the
     true maximum (best-first branch and bound, see :attr:`ShapeMetrics.max_deviation`)."""
@@ -188,7 +188,7 @@ def _max_deviation_kernel(ctrl: np.ndarray, poly: np.ndarray, tol: float) -> flo
     return best
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, no_cfunc_wrapper=True)
 def _curvature(power: np.ndarray, i: int, t: float) -> float:
     """:meth:`Trajectory.curvature` of piece ``i`` at ``t`` (inf at a cusp, 0 for a point piece)."""
     bx, by, cx, cy = power[i, 1, 0], power[i, 1, 1], power[i, 2, 0], power[i, 2, 1]
@@ -200,7 +200,7 @@ def _curvature(power: np.ndarray, i: int, t: float) -> float:
     return abs(d1x * d2y - d1y * d2x) / speed ** 3.0
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, no_cfunc_wrapper=True)
 def _np_sum(a: np.ndarray, lo: int, n: int) -> float:
     """``a[lo:lo + n].sum()`` as numpy computes it for a contiguous float64 array of at most 128
     values, to the bit: the identity 0.0 plus numpy's pairwise sum (its loops_utils.h: fewer
@@ -229,7 +229,7 @@ def _np_sum(a: np.ndarray, lo: int, n: int) -> float:
     return 0.0 + res
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, no_cfunc_wrapper=True)
 def _metrics_kernel(ctrl: np.ndarray, deg: np.ndarray, power: np.ndarray, lengths: np.ndarray, poly: np.ndarray,
                     tol: float, dev_tol: float):
     """Everything :func:`shape_metrics` reports, in one call: ``(max_curvature, floats, g1, c1,

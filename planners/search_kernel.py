@@ -60,7 +60,7 @@ def _less(a, b, fkey, hkey):
     return a < b
 
 
-@njit(cache=True, nogil=True, error_model="numpy")
+@njit(cache=True, nogil=True, error_model="numpy", no_cfunc_wrapper=True)
 def _sift_up(heap, pos, i, fkey, hkey):
     node = heap[i]
     while i > 0:
@@ -76,7 +76,7 @@ def _sift_up(heap, pos, i, fkey, hkey):
     pos[node] = i
 
 
-@njit(cache=True, nogil=True, error_model="numpy")
+@njit(cache=True, nogil=True, error_model="numpy", no_cfunc_wrapper=True)
 def _sift_down(heap, pos, i, n, fkey, hkey):
     node = heap[i]
     while True:
@@ -104,7 +104,7 @@ def _sift_down(heap, pos, i, n, fkey, hkey):
 # order, so the pops (and every search result) are those of any other correct heap.
 # Cells reach these helpers as int64 (np.int64 around an int32 array element), so that
 # each compiles once (see _K_PUSH below).
-@njit(cache=True, nogil=True, error_model="numpy")
+@njit(cache=True, nogil=True, error_model="numpy", no_cfunc_wrapper=True)
 def _key_less(fa, ha, a, fb, hb, b):
     """Whether entry ``(fa, ha, a)`` comes before ``(fb, hb, b)``: on f, then h, then the cell."""
     if fa != fb:
@@ -114,7 +114,7 @@ def _key_less(fa, ha, a, fb, hb, b):
     return a < b
 
 
-@njit(cache=True, nogil=True, error_model="numpy")
+@njit(cache=True, nogil=True, error_model="numpy", no_cfunc_wrapper=True)
 def _entry_less(hcell, hf, hh, i, j):
     """Whether the heap's entry at position ``i`` comes before the one at ``j``."""
     ui = np.uint64(i)
@@ -122,7 +122,7 @@ def _entry_less(hcell, hf, hh, i, j):
     return _key_less(hf[ui], hh[ui], np.int64(hcell[ui]), hf[uj], hh[uj], np.int64(hcell[uj]))
 
 
-@njit(cache=True, nogil=True, error_model="numpy")
+@njit(cache=True, nogil=True, error_model="numpy", no_cfunc_wrapper=True)
 def _heap_put(hcell, hf, hh, pos, i, c, f, hv):
     ui = np.uint64(i)
     hcell[ui] = c
@@ -131,7 +131,7 @@ def _heap_put(hcell, hf, hh, pos, i, c, f, hv):
     pos[np.uint64(c)] = i
 
 
-@njit(cache=True, nogil=True, error_model="numpy")
+@njit(cache=True, nogil=True, error_model="numpy", no_cfunc_wrapper=True)
 def _heap_up(hcell, hf, hh, pos, i, c, f, hv):
     """Place cell ``c`` with key ``(f, hv)`` at position ``i`` (a hole) and move it up."""
     while i > 0:
@@ -144,7 +144,7 @@ def _heap_up(hcell, hf, hh, pos, i, c, f, hv):
     _heap_put(hcell, hf, hh, pos, i, c, f, hv)
 
 
-@njit(cache=True, nogil=True, error_model="numpy")
+@njit(cache=True, nogil=True, error_model="numpy", no_cfunc_wrapper=True)
 def _heap_down(hcell, hf, hh, pos, n):
     """Fill the hole at the root of a heap of ``n`` entries with its entry ``n`` (the old last one)."""
     c = np.int64(hcell[n])
@@ -186,7 +186,7 @@ _K_PUSH, _K_UPDATE, _K_EXPAND, _K_PARENT, _K_LOS_PASS, _K_LOS_FAIL = (
     np.int64(k) for k in (PUSH, UPDATE, EXPAND, PARENT, LOS_PASS, LOS_FAIL))
 
 
-@njit(cache=True, nogil=True, error_model="numpy")
+@njit(cache=True, nogil=True, error_model="numpy", no_cfunc_wrapper=True)
 def _trace_room(ibuf, fbuf, n, need):
     """The buffers holding rows ``0..n-1``, grown (doubled) until ``need`` more rows fit."""
     cap = ibuf.shape[0]
@@ -206,7 +206,7 @@ def _trace_room(ibuf, fbuf, n, need):
     return nb_i, nb_f
 
 
-@njit(cache=True, nogil=True, error_model="numpy")
+@njit(cache=True, nogil=True, error_model="numpy", no_cfunc_wrapper=True)
 def _record(ibuf, fbuf, n, step, kind, cell, par, g, f, w):
     """Write event ``n`` into buffers that have room for it (:func:`_trace_room`); returns ``n + 1``.
 
@@ -232,7 +232,7 @@ def _record(ibuf, fbuf, n, step, kind, cell, par, g, f, w):
     return n + 1
 
 
-@njit(cache=True, nogil=True, error_model="numpy")
+@njit(cache=True, nogil=True, error_model="numpy", no_cfunc_wrapper=True)
 def _emit(ibuf, fbuf, n, step, kind, cell, par, g, f, w):
     """Append event ``n``, growing the buffers if full; returns ``(ibuf, fbuf, n + 1)``."""
     ibuf, fbuf = _trace_room(ibuf, fbuf, n, np.int64(1))
@@ -323,7 +323,7 @@ def _bound_key(bx, by, wind, rx, ry):
     return 4.0 * wind + _pseudo_angle(rx * by - ry * bx, rx * bx + ry * by)
 
 
-@njit(cache=True, nogil=True, error_model="numpy")
+@njit(cache=True, nogil=True, error_model="numpy", no_cfunc_wrapper=True)
 def stored_bounds(s, parent, bnd, wnd, w):
     """``(lb, ub)`` of an expanded cell as keys relative to its own ray parent(s)→s (±inf: none)."""
     lbk = -math.inf
@@ -339,7 +339,7 @@ def stored_bounds(s, parent, bnd, wnd, w):
 
 
 # ---------------------------------------------------------------------------- Phi*
-@njit(cache=True, nogil=True, error_model="numpy")
+@njit(cache=True, nogil=True, error_model="numpy", no_cfunc_wrapper=True)
 def _update_bounds(s, start, parent, closed, bnd, wnd, flat, w, h):
     """Phi*'s UpdateBounds(s), with forbidden squares adjacent to the centre ``s``.
 
@@ -527,7 +527,7 @@ def _update_bounds(s, start, parent, closed, bnd, wnd, flat, w, h):
     return lbk, ubk, opened & ~cut
 
 
-@njit(cache=True, nogil=True, error_model="numpy")
+@njit(cache=True, nogil=True, error_model="numpy", no_cfunc_wrapper=True)
 def _in_range(lw, lx, ly, uw, ux, uy, rx, ry, tx, ty):
     """Phi*'s path-2 test ``lb <= θ(t) <= ub``, decided on the bounds' vectors and windings.
 
@@ -685,7 +685,7 @@ def _make_search(algo, risk_mode):
     take). numba caches each kernel apart (its cache key holds the closure's values).
     """
 
-    @njit(cache=True, nogil=True, error_model="numpy")
+    @njit(cache=True, nogil=True, error_model="numpy", no_cfunc_wrapper=True)
     def search(passable, risk, sx, sy, gx, gy, kg, kh, ke, trace,
                g, parent, closed, pos, hcell, hf, hh, bnd, wnd, touched):
         h, w = passable.shape

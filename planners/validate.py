@@ -129,7 +129,7 @@ class Verdict(ValueEq):
 
 
 # ------------------------------------------------------------------------ rounding
-@numba.njit(cache=True)
+@numba.njit(cache=True, no_cfunc_wrapper=True)
 def _cell_pair(x: int, y: int, classes: np.ndarray):
     """Class of cell ``(x, y)`` as a sample in it is judged: (with, without the safety feature)."""
     h, w = classes.shape
@@ -143,7 +143,7 @@ def _cell_pair(x: int, y: int, classes: np.ndarray):
     return OK, OK
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, no_cfunc_wrapper=True)
 def _rounding_classes(pts: np.ndarray, classes: np.ndarray):
     """Class of each sample's rounded cell (half to even), row 0 with the safety feature, row 1
     without, and the number of samples each fails."""
@@ -178,12 +178,12 @@ def validate_rounding(env: Environment, traj: Trajectory, *, safety: bool = True
 
 
 # --------------------------------------------------------------------------- exact
-@numba.njit(cache=True)
+@numba.njit(cache=True, no_cfunc_wrapper=True)
 def _f(c0: float, c1: float, c2: float, t: float) -> float:
     return c0 + t * (c1 + t * c2)
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, no_cfunc_wrapper=True)
 def _root(c0: float, c1: float, c2: float, v: float, lo: float, hi: float) -> float:
     """The root of c0 + c1 t + c2 t² = v in [lo, hi] on a monotone part (clamped)."""
     d = c0 - v
@@ -207,7 +207,7 @@ def _root(c0: float, c1: float, c2: float, v: float, lo: float, hi: float) -> fl
     return t
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, no_cfunc_wrapper=True)
 def _preimage(c0: float, c1: float, c2: float, lo: float, hi: float, a: float, b: float):
     """``{t ∈ [lo, hi] : a ≤ f(t) ≤ b}`` for f monotone on [lo, hi]: (nonempty, t_start, t_end)."""
     flo = _f(c0, c1, c2, lo)
@@ -227,7 +227,7 @@ def _preimage(c0: float, c1: float, c2: float, lo: float, hi: float, a: float, b
     return True, ts, te
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, no_cfunc_wrapper=True)
 def _push(buf: np.ndarray, n: int, p: float, a: float, b: float) -> np.ndarray:
     if n >= buf.shape[0]:
         nb = np.empty((buf.shape[0] * 2, 3))
@@ -242,7 +242,7 @@ def _push(buf: np.ndarray, n: int, p: float, a: float, b: float) -> np.ndarray:
     return buf
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, no_cfunc_wrapper=True)
 def _monotone_splits(bx, by, cx, cy, splits):
     """Sorted ``t`` in [0, 1] splitting a quadratic ``a + b t + c t²`` where x' or y' is zero.
 
@@ -269,7 +269,7 @@ def _monotone_splits(bx, by, cx, cy, splits):
     return splits[:ns]
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, no_cfunc_wrapper=True)
 def _columns(x0: float, x1: float, pad: float, w: int):
     """The map columns whose strip ``[col-½-pad, col+½+pad]`` meets the x-range of ``x0``..``x1``."""
     c_lo = max(0, int(np.ceil(min(x0, x1) - 0.5 - pad)))
@@ -277,7 +277,7 @@ def _columns(x0: float, x1: float, pad: float, w: int):
     return c_lo, c_hi
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, no_cfunc_wrapper=True)
 def _column_rows(ax, ay, bx, by, cx, cy, s0, s1, col, pad, h):
     """A monotone part's visit of column ``col`` (strip padded by ``pad``).
 
@@ -293,7 +293,7 @@ def _column_rows(ax, ay, bx, by, cx, cy, s0, s1, col, pad, h):
     return True, ta, tb, r_lo, r_hi
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, no_cfunc_wrapper=True)
 def _contact_kernel(power: np.ndarray, forb: np.ndarray, sub: np.ndarray, eps: float):
     """Raw (piece, t_start, t_end) contact intervals of all pieces with the forbidden region
     ``forb`` and, in the same pass, with ``sub`` ⊆ ``forb`` (each in the order a pass over
@@ -342,7 +342,7 @@ def _contact_kernel(power: np.ndarray, forb: np.ndarray, sub: np.ndarray, eps: f
     return buf[:n], bsub[:m]
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, no_cfunc_wrapper=True)
 def _merge(raw: np.ndarray) -> np.ndarray:
     """Merge overlapping intervals of the same piece (input in any order)."""
     n = raw.shape[0]
@@ -373,7 +373,7 @@ def _merge(raw: np.ndarray) -> np.ndarray:
     return out[:m]
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, no_cfunc_wrapper=True)
 def _true_class(px: float, py: float, classes: np.ndarray):
     """True class of the point ``(px, py)``: (with, without the safety feature), blocked / buffer
     / outside / ok by the closed squares it lies on (buffer only counts with safety).
@@ -411,7 +411,7 @@ def _true_class(px: float, py: float, classes: np.ndarray):
     return OK, OK
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, no_cfunc_wrapper=True)
 def _true_classes(pts: np.ndarray, classes: np.ndarray) -> np.ndarray:
     """:func:`_true_class` of each point, row 0 with the safety feature, row 1 without."""
     out = np.zeros((2, pts.shape[0]), dtype=np.uint8)  # rows: with, without the safety feature
@@ -420,7 +420,7 @@ def _true_classes(pts: np.ndarray, classes: np.ndarray) -> np.ndarray:
     return out
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, no_cfunc_wrapper=True)
 def _sample_classes(fl: np.ndarray, p: int, m: int, classes: np.ndarray):
     """Both validators' classes of the ``m`` points at ``fl[p + 2k], fl[p + 2k + 1]``: rows rounding
     with, without the safety feature, exact (true classes) with, without; and the number of
@@ -447,7 +447,7 @@ def _sample_classes(fl: np.ndarray, p: int, m: int, classes: np.ndarray):
     return out, bad_with, bad_without
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, no_cfunc_wrapper=True)
 def _judge_kernel(ctrl: np.ndarray, deg: np.ndarray, power: np.ndarray, classes: np.ndarray, forb: np.ndarray,
                   sub: np.ndarray, eps: float):
     """A curve's samples and all four verdicts' arrays in one call: the rounding and the exact
@@ -476,12 +476,12 @@ def _judge_kernel(ctrl: np.ndarray, deg: np.ndarray, power: np.ndarray, classes:
     return fl, idx, cls, out, bad_with, bad_without, cs, cn, clear_s, clear_n
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, no_cfunc_wrapper=True)
 def _cubic_val(c3: float, c2: float, c1: float, c0: float, t: float) -> float:
     return ((c3 * t + c2) * t + c1) * t + c0
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, no_cfunc_wrapper=True)
 def _cubic_roots(c3: float, c2: float, c1: float, c0: float, lo: float, hi: float, out: np.ndarray) -> int:
     """Roots in [lo, hi] of c3 t³ + c2 t² + c1 t + c0 (c3 ≥ 0), by bracketing on monotone parts."""
     brk = np.empty(4)
@@ -534,7 +534,7 @@ def _cubic_roots(c3: float, c2: float, c1: float, c0: float, lo: float, hi: floa
     return n
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, no_cfunc_wrapper=True)
 def _box_dist(px: float, py: float, col: int, row: int) -> float:
     dx = abs(px - col) - 0.5
     dy = abs(py - row) - 0.5
@@ -545,7 +545,7 @@ def _box_dist(px: float, py: float, col: int, row: int) -> float:
     return np.sqrt(dx * dx + dy * dy)
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, no_cfunc_wrapper=True)
 def _segment_box_dist(x0: float, y0: float, x1: float, y1: float, col: int, row: int) -> float:
     """Distance from the segment ``(x0, y0)–(x1, y1)`` to the closed square of ``(col, row)``:
     0 if they meet (slab test), else attained at an end of the segment or a corner of the square."""
@@ -574,7 +574,7 @@ def _segment_box_dist(x0: float, y0: float, x1: float, y1: float, col: int, row:
     return best
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, no_cfunc_wrapper=True)
 def _part_square_dist(ax, ay, bx, by, cx, cy, s0, s1, col, row, roots) -> float:
     """Exact distance from the monotone part P([s0, s1]) to the closed square of (col, row).
 
@@ -603,7 +603,7 @@ def _part_square_dist(ax, ay, bx, by, cx, cy, s0, s1, col, row, roots) -> float:
     return best
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, no_cfunc_wrapper=True)
 def _clearance_kernel(power: np.ndarray, forb: np.ndarray) -> float:
     """Exact minimum distance from all pieces to the forbidden squares and the map's outside."""
     h, w = forb.shape
