@@ -11,7 +11,8 @@ code.
 :func:`prepare_plan_kernels` is what ``uavplan plan`` calls before it plans. On a first run
 it shares the compilation out between this process and a child, step by step: the search
 (this process's), then the smoothing, validation and metrics kernels
-(:data:`APPROACH_KERNELS`, in the steps of :func:`planners.run.warm_steps`). The child
+(:data:`APPROACH_KERNELS`, in the steps of :func:`planners.run.warm_steps`, and the two the
+recording calls, :func:`_recording_steps`). The child
 takes the steps from the front of that list; this process, once the search is compiled,
 from the end. Neither compiles what the other is compiling: while a process compiles a
 kernel or helper of ``planners`` it holds an exclusive ``flock`` on that function's lock
@@ -113,14 +114,23 @@ def note_first_compilation(kernels=PLAN_KERNELS, stream=None) -> bool:
     return True
 
 
-def _start_child(locks: str, prelude: str = "") -> subprocess.Popen | None:
+def _start_child(locks: str, prelude: str = ""):
     """A child process that compiles :data:`APPROACH_KERNELS` into numba's cache (None: not started).
 
-    It imports ``planners`` (and this module) from where this process did, not from the
-    working directory, so both compile the same source files and share their cache entries;
-    ``locks`` is the directory of :func:`_compile_locks`. ``prelude``: Python the child runs
-    first (the tests watch or break the child with it).
+    Forked where that is safe (Linux, this process has one thread): the child then starts
+    with numba, ``planners`` and numba's compiler set-up (:func:`_compiler_setup`) already
+    loaded, ~0.8 s of CPU that a fresh interpreter spends again, and compiles the very
+    source files this process does. Elsewhere a fresh interpreter that imports ``planners``
+    (and this module) from where this process did, not from the working directory, so both
+    compile the same source files and share their cache entries. ``locks`` is the
+    directory of :func:`_compile_locks`. ``prelude``: Python the child runs first (the tests
+    watch or break the child with it). The result has ``wait()``, ``kill()`` and
+    ``returncode``, as a :class:`subprocess.Popen` has.
     """
+    import threading
+
+    if hasattr(os, "fork") and sys.platform.startswith("linux") and threading.active_count() == 1:
+        return _fork_child(locks, prelude)
     import planners
 
     roots = list(dict.fromkeys(str(Path(m.__file__).resolve().parent.parent) for m in (planners, sys.modules[__name__])))
@@ -133,11 +143,116 @@ def _start_child(locks: str, prelude: str = "") -> subprocess.Popen | None:
         return None
 
 
-def _child(locks: str) -> None:
-    """The child's work: the steps of :func:`planners.run.warm_steps` in their order, but those its parent holds."""
+def _compiler_setup() -> None:
+    """numba's set-up before its first compilation (~0.3 s of CPU): the typing and target contexts' registries.
+
+    numba does this on its first compile (:meth:`BaseContext.refresh`, which refreshes the
+    typing context too); done before the fork, the child inherits it.
+    """
+    try:
+        from numba.core.registry import cpu_target
+
+        cpu_target.target_context.refresh()
+    except Exception:  # a numba without it: each process sets itself up, as before
+        pass
+
+
+class _Forked:
+    """A forked child's process id, with the part of :class:`subprocess.Popen` that :func:`prepare_plan_kernels` uses."""
+
+    def __init__(self, pid: int) -> None:
+        self.pid = pid
+        self.returncode: int | None = None
+
+    def wait(self) -> int:
+        if self.returncode is None:
+            _, status = os.waitpid(self.pid, 0)
+            self.returncode = os.waitstatus_to_exitcode(status)
+        return self.returncode
+
+    def kill(self) -> None:
+        if self.returncode is None:
+            try:
+                os.kill(self.pid, 9)  # SIGKILL
+            except ProcessLookupError:
+                pass
+
+
+def _fork_child(locks: str, prelude: str):
+    """:func:`_start_child` by ``os.fork``: the child runs ``prelude`` and :func:`_child`, then ends with ``os._exit``.
+
+    The child leaves this process's terminal alone (its standard streams go to
+    ``/dev/null``), runs none of its exit handlers (it clears them; the prelude may add its
+    own, run at its end) and never returns into the caller's code: its status is 0 when it
+    took its steps, 1 when a step failed (or it was interrupted).
+    """
+    import atexit
+
+    _compiler_setup()
+    sys.stdout.flush()
+    sys.stderr.flush()
+    try:
+        pid = os.fork()
+    except OSError:  # no process to spare: this process compiles everything, as before
+        return None
+    if pid:
+        return _Forked(pid)
+    status = 1
+    try:
+        null = os.open(os.devnull, os.O_RDWR)
+        for fd in (0, 1, 2):
+            os.dup2(null, fd)
+        atexit._clear()
+        exec(prelude, {"__name__": "__compile_child__"})
+        _child(locks)
+        status = 0
+    except BaseException:  # noqa: BLE001 - whatever happens, the child ends here, never in the caller's code
+        status = 1
+    finally:
+        try:
+            atexit._run_exitfuncs()  # the prelude's, if any
+        finally:
+            os._exit(status)
+
+
+def _plan_steps() -> list:
+    """The steps a first ``uavplan plan`` shares out: :func:`planners.run.warm_steps`, then :func:`_recording_steps`."""
     from planners.run import warm_steps
 
-    steps = warm_steps()
+    return warm_steps() + _recording_steps()
+
+
+def _recording_steps() -> list:
+    """The kernels a ``plan``'s recording calls after the run (``uavlog.rerun_log``), as steps too.
+
+    ``(module, function, step)`` as in :func:`planners.run.warm_steps`: a trajectory's dense
+    polyline (:meth:`planners.bezier.Trajectory.evaluate`) and the rounding validator's
+    classes (:func:`planners.validate.validate_rounding`, which the recording calls to
+    re-judge a trajectory), through the same public calls, on the same tiny map. Left out,
+    they were compiled by this process alone after everything else (~0.35 s of CPU, the
+    child long gone); as the last steps, this process takes them first once its search is
+    compiled.
+    """
+    import numpy as np
+
+    from planners.run import _warm_work
+    from planners.smoothing import _smooth
+    from planners.validate import validate_rounding
+
+    env, _path, work = _warm_work()
+
+    def traj():
+        return _smooth(work, "bezier4", None)
+
+    return [
+        ("planners.bezier", "_evaluate", lambda: traj().evaluate(np.full(2, 0), np.linspace(0.0, 1.0, 2))),
+        ("planners.validate", "_rounding_classes", lambda: validate_rounding(env, traj())),
+    ]
+
+
+def _child(locks: str) -> None:
+    """The child's work: the steps of :func:`_plan_steps` in their order, but those its parent holds."""
+    steps = _plan_steps()
     with _compile_locks(locks):
         _take_steps(steps, locks)
 
@@ -295,9 +410,9 @@ def prepare_plan_kernels(stream=None, meanwhile=None, algorithm: str = "phi_star
     if fcntl is None or not uncached_kernels(APPROACH_KERNELS) or not _spare_cpu():
         warmup()
         return False
-    from planners.run import warm_approaches, warm_steps
+    from planners.run import warm_approaches
 
-    steps = warm_steps()  # imports every planners module a plan compiles, for _compile_locks
+    steps = _plan_steps()  # imports every planners module a plan compiles, for _compile_locks
     locks = tempfile.mkdtemp(prefix="uavplan-compile-")
     try:
         child = _start_child(locks)

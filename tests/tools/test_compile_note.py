@@ -70,9 +70,10 @@ class Compiled(event.Listener):  # every compilation numba starts (a cache load 
 
 note._spare_cpu = lambda: True  # whatever else the machine is doing meanwhile
 start_child = note._start_child
-note._start_child = lambda locks: start_child(locks, prelude=WATCH.replace("LOG", repr(CHILD_LOG)) + CHILD_EXTRA)
+started = []
+note._start_child = lambda locks: started.append(start_child(locks, prelude=WATCH.replace("LOG", repr(CHILD_LOG)) + CHILD_EXTRA)) or started[-1]
 exec(WATCH.replace("LOG", repr(PARENT_LOG)))  # the same listener here (its log written at exit: read below)
-out = {"child_ok": note.prepare_plan_kernels()}
+out = {"child_ok": note.prepare_plan_kernels(), "child_kind": [type(c).__name__ for c in started]}
 out["compiled_by_the_parent"] = list(_compiled)
 env = Environment.random(50, 7, keep_clear=((5, 5), (45, 45)))
 with event.install_listener("numba:compile", Compiled()):
@@ -139,6 +140,7 @@ def test_a_first_plan_compiles_each_kernel_once_shared_by_two_processes(tmp_path
     out, child = _first_run(tmp_path)
     parent = out["compiled_by_the_parent"]
     assert out["child_ok"] is True
+    assert out["child_kind"] == ["_Forked"]  # Linux, one thread: forked, numba already imported and set up
     assert out["compiled_by_the_run"] == []
     ours = lambda names: [n for n in names if n.startswith("planners.")]  # noqa: E731 - numba's own overloads are per process
     assert len(set(ours(parent))) == len(ours(parent)) and len(set(ours(child))) == len(ours(child))
@@ -149,6 +151,8 @@ def test_a_first_plan_compiles_each_kernel_once_shared_by_two_processes(tmp_path
     assert "planners.search_kernel._make_search.<locals>.search" in name(parent)
     assert "planners.search_kernel._update_bounds" in name(parent)
     assert "planners.bezier._construct_kernel" in name(child)
+    # and the two kernels the recording calls after the run (tools.compile_note._recording_steps)
+    assert {"planners.bezier._evaluate", "planners.validate._rounding_classes"} <= name(parent) | name(child)
     approach = {f"{m}.{n}" for m, n in APPROACH_KERNELS}
     assert approach <= name(parent) | name(child) and approach & name(child)
     # each approach kernel: loaded by the run (a hit) or compiled here during prepare, never compiled by the run
@@ -197,6 +201,28 @@ def test_a_child_that_dies_compiling_still_leaves_a_correct_first_run(tmp_path):
     assert left <= parent  # what the child never finished, this process compiled
     assert "planners.bezier._construct_kernel" not in parent  # the child's, loaded from the cache
     _one_signature_each(out)
+
+
+FORKED = """
+import atexit, sys
+import tools.compile_note as note
+atexit.register(lambda: open(sys.argv[1], "a").write("exit handler\\n"))
+child = note._start_child(sys.argv[2], prelude="print('to stdout'); import sys; sys.stderr.write('to stderr'); raise SystemExit(0)")
+print(type(child).__name__, child.wait(), child.wait())
+"""
+
+
+def test_a_forked_child_keeps_off_the_terminal_and_out_of_the_parents_exit(tmp_path):
+    # The child (forked) writes nothing to this process's streams, runs none of its exit
+    # handlers, and a child whose work fails (here its prelude, even with SystemExit(0))
+    # ends with status 1 instead of returning into the caller's code.
+    handlers = tmp_path / "handlers.txt"
+    env = {**os.environ, "PYTHONPATH": str(ROOT), "NUMBA_CACHE_DIR": str(tmp_path / "cache")}
+    p = subprocess.run([sys.executable, "-c", FORKED, str(handlers), str(tmp_path)], capture_output=True, text=True,
+                       env=env, timeout=300)
+    assert p.returncode == 0, p.stderr
+    assert p.stdout == "_Forked 1 1\n" and "to stderr" not in p.stderr
+    assert handlers.read_text() == "exit handler\n"  # the parent's, once
 
 
 LOCKS = """
