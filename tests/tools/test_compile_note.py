@@ -35,6 +35,26 @@ def test_an_empty_cache_lists_every_kernel_and_a_compiled_one_drops_out(tmp_path
     assert _py(CHECK, str(tmp_path)) == [k for k in every if k != "planners.bezier._construct_kernel"]
 
 
+AFTER_AN_A_STAR_PLAN = """
+from planners import Environment, plan
+from tools.compile_note import plan_kernels, uncached_kernels
+plan(Environment.random(20, 1, keep_clear=((1, 1), (18, 18))), (1, 1), (18, 18), algorithm="a_star")
+print(" ".join(k for k in uncached_kernels(plan_kernels("a_star")) if "search" in k), "|",
+      " ".join(k for k in uncached_kernels(plan_kernels("phi_star", "segment")) if "search" in k))
+"""
+
+
+def test_each_planners_search_is_cached_apart(tmp_path):
+    # the eight search kernels share one cache index file (one closure's code); an A* plan
+    # caches A*'s, and Phi*'s still counts as uncached (its entry is told apart by the
+    # closure's values, not by the file)
+    assert _stdout(AFTER_AN_A_STAR_PLAN, str(tmp_path)).split() == [
+        "|", "planners.search_kernel._search_phi_star_segment"]
+    from tools.compile_note import plan_kernels
+
+    assert plan_kernels("lazy_theta_star", "segment")[0] == ("planners.search_kernel", "_search_lazy_theta_segment")
+
+
 def test_the_note_is_printed_once_and_only_when_something_will_compile(monkeypatch, capsys):
     import tools.compile_note as note
 
