@@ -346,7 +346,8 @@ class Suite:
                       fmt_ms(first["warm_s"]), f"{first['first_s'] - first['warm_s']:.3f}",
                       f"max {max(rest) * 1e3:.1f}" if rest else "—", f"{r['process_wall_s']:.2f}")
         t.notes.append(f"Bare interpreter start-up: {d['python_startup_s']:.3f} s (included in process wall). "
-                       "All our algorithms share one compiled kernel, so only the first plan of a process pays.")
+                       "Each of our planners (and risk models) has a compiled search of its own: a process's first plan "
+                       "with another one loads its kernel (milliseconds, cache filled) or compiles it (seconds, empty cache).")
         self.table("first_call", t)
 
     # ---------------------------------------------------------- 5b. cold start
