@@ -35,13 +35,33 @@ def test_an_empty_cache_lists_every_kernel_and_a_compiled_one_drops_out(tmp_path
     assert _py(CHECK, str(tmp_path)) == [k for k in every if k != "planners.bezier._construct_kernel"]
 
 
+AFTER_AN_A_STAR_PLAN = """
+from planners import Environment, plan
+from tools.compile_note import plan_kernels, uncached_kernels
+plan(Environment.random(20, 1, keep_clear=((1, 1), (18, 18))), (1, 1), (18, 18), algorithm="a_star")
+print(" ".join(k for k in uncached_kernels(plan_kernels("a_star")) if "search" in k), "|",
+      " ".join(k for k in uncached_kernels(plan_kernels("phi_star", "segment")) if "search" in k))
+"""
+
+
+def test_each_planners_search_is_cached_apart(tmp_path):
+    # the eight search kernels share one cache index file (one closure's code); an A* plan
+    # caches A*'s, and Phi*'s still counts as uncached (its entry is told apart by the
+    # closure's values, not by the file)
+    assert _stdout(AFTER_AN_A_STAR_PLAN, str(tmp_path)).split() == [
+        "|", "planners.search_kernel._search_phi_star_segment"]
+    from tools.compile_note import plan_kernels
+
+    assert plan_kernels("lazy_theta_star", "segment")[0] == ("planners.search_kernel", "_search_lazy_theta_segment")
+
+
 def test_the_note_is_printed_once_and_only_when_something_will_compile(monkeypatch, capsys):
     import tools.compile_note as note
 
     monkeypatch.setattr(note, "_noted", False)
     monkeypatch.setattr(note, "uncached_kernels", lambda kernels=None: [])
     assert note.note_first_compilation() is False and capsys.readouterr().err == ""
-    monkeypatch.setattr(note, "uncached_kernels", lambda kernels=None: ["planners.search_kernel.search"])
+    monkeypatch.setattr(note, "uncached_kernels", lambda kernels=None: ["planners.search_kernel._search_phi_star_node"])
     assert note.note_first_compilation() is True
     assert note.note_first_compilation() is False
     assert capsys.readouterr().err.count("compiling the planners with numba") == 1
@@ -70,9 +90,10 @@ class Compiled(event.Listener):  # every compilation numba starts (a cache load 
 
 note._spare_cpu = lambda: True  # whatever else the machine is doing meanwhile
 start_child = note._start_child
-note._start_child = lambda locks: start_child(locks, prelude=WATCH.replace("LOG", repr(CHILD_LOG)) + CHILD_EXTRA)
+started = []
+note._start_child = lambda locks: started.append(start_child(locks, prelude=WATCH.replace("LOG", repr(CHILD_LOG)) + CHILD_EXTRA)) or started[-1]
 exec(WATCH.replace("LOG", repr(PARENT_LOG)))  # the same listener here (its log written at exit: read below)
-out = {"child_ok": note.prepare_plan_kernels()}
+out = {"child_ok": note.prepare_plan_kernels(), "child_kind": [type(c).__name__ for c in started]}
 out["compiled_by_the_parent"] = list(_compiled)
 env = Environment.random(50, 7, keep_clear=((5, 5), (45, 45)))
 with event.install_listener("numba:compile", Compiled()):
@@ -93,7 +114,7 @@ for m in pkgutil.iter_modules(planners.__path__):
     mod = importlib.import_module("planners." + m.name)
     for k, v in vars(mod).items():
         if hasattr(v, "_cache") and getattr(v, "__module__", None) == mod.__name__:
-            out["entries"][f"{mod.__name__}.{k}"] = len(v._cache._cache_file._load_index())
+            out["entries"][f"{mod.__name__}.{k}"] = len(note._cache_entries(v))
 print(json.dumps(out))
 """
 
@@ -139,12 +160,19 @@ def test_a_first_plan_compiles_each_kernel_once_shared_by_two_processes(tmp_path
     out, child = _first_run(tmp_path)
     parent = out["compiled_by_the_parent"]
     assert out["child_ok"] is True
+    assert out["child_kind"] == ["_Forked"]  # Linux, one thread: forked, numba already imported and set up
     assert out["compiled_by_the_run"] == []
     ours = lambda names: [n for n in names if n.startswith("planners.")]  # noqa: E731 - numba's own overloads are per process
     assert len(set(ours(parent))) == len(ours(parent)) and len(set(ours(child))) == len(ours(child))
     assert not set(ours(parent)) & set(ours(child)), set(ours(parent)) & set(ours(child))
     name = lambda names: {n.split("(")[0] for n in names}  # noqa: E731
-    assert "planners.search_kernel.search" in name(parent) and "planners.bezier._construct_kernel" in name(child)
+    # the search of the first plan's planner and risk model (Phi*, node risk: one of the eight
+    # kernels, once — the duplicate check above), with Phi*'s own bound update
+    assert "planners.search_kernel._make_search.<locals>.search" in name(parent)
+    assert "planners.search_kernel._update_bounds" in name(parent)
+    assert "planners.bezier._construct_kernel" in name(child)
+    # and the two kernels the recording calls after the run (tools.compile_note._recording_steps)
+    assert {"planners.bezier._evaluate", "planners.validate._rounding_classes"} <= name(parent) | name(child)
     approach = {f"{m}.{n}" for m, n in APPROACH_KERNELS}
     assert approach <= name(parent) | name(child) and approach & name(child)
     # each approach kernel: loaded by the run (a hit) or compiled here during prepare, never compiled by the run
@@ -155,8 +183,10 @@ def test_a_first_plan_compiles_each_kernel_once_shared_by_two_processes(tmp_path
 
 def _one_signature_each(out: dict) -> None:
     compiled = {k: n for k, n in out["entries"].items() if n}
-    assert {"planners.search_kernel.search", "planners.search_kernel._emit", "planners.validate._push",
-            "planners.line_of_sight._walk", "planners.incremental_phi_star._relax"} <= set(compiled)
+    searches = {f"planners.search_kernel._search_{a}_{r}" for a in ("a_star", "basic_theta", "lazy_theta", "phi_star")
+                for r in ("node", "segment")}  # one kernel per planner and risk model, each planned above
+    assert searches | {"planners.search_kernel._emit", "planners.validate._push",
+                       "planners.line_of_sight._walk", "planners.incremental_phi_star._relax"} <= set(compiled)
     # deliberate pairs (docs/design.md): the line-of-sight walk for transposed = False and True;
     # the heap helpers for the hot loop's int32 index beside an int64 (or literal 0) one
     pairs = {"planners.line_of_sight._walk", "planners.search_kernel._sift_up", "planners.search_kernel._sift_down"}
@@ -191,6 +221,28 @@ def test_a_child_that_dies_compiling_still_leaves_a_correct_first_run(tmp_path):
     assert left <= parent  # what the child never finished, this process compiled
     assert "planners.bezier._construct_kernel" not in parent  # the child's, loaded from the cache
     _one_signature_each(out)
+
+
+FORKED = """
+import atexit, sys
+import tools.compile_note as note
+atexit.register(lambda: open(sys.argv[1], "a").write("exit handler\\n"))
+child = note._start_child(sys.argv[2], prelude="print('to stdout'); import sys; sys.stderr.write('to stderr'); raise SystemExit(0)")
+print(type(child).__name__, child.wait(), child.wait())
+"""
+
+
+def test_a_forked_child_keeps_off_the_terminal_and_out_of_the_parents_exit(tmp_path):
+    # The child (forked) writes nothing to this process's streams, runs none of its exit
+    # handlers, and a child whose work fails (here its prelude, even with SystemExit(0))
+    # ends with status 1 instead of returning into the caller's code.
+    handlers = tmp_path / "handlers.txt"
+    env = {**os.environ, "PYTHONPATH": str(ROOT), "NUMBA_CACHE_DIR": str(tmp_path / "cache")}
+    p = subprocess.run([sys.executable, "-c", FORKED, str(handlers), str(tmp_path)], capture_output=True, text=True,
+                       env=env, timeout=300)
+    assert p.returncode == 0, p.stderr
+    assert p.stdout == "_Forked 1 1\n" and "to stderr" not in p.stderr
+    assert handlers.read_text() == "exit handler\n"  # the parent's, once
 
 
 LOCKS = """
@@ -306,5 +358,5 @@ def test_without_a_spare_cpu_this_process_compiles_everything(monkeypatch):
     monkeypatch.setattr(note, "uncached_kernels", lambda kernels=None: ["planners.validate._merge"])
     monkeypatch.setattr(note, "_spare_cpu", lambda: False)
     monkeypatch.setattr(note, "_start_child", lambda: pytest.fail("a child was started"))
-    monkeypatch.setattr(planners.search, "warmup", lambda: warmed.append(1))
-    assert note.prepare_plan_kernels() is False and warmed == [1]
+    monkeypatch.setattr(planners.search, "warmup", lambda *planner: warmed.append(planner))
+    assert note.prepare_plan_kernels() is False and warmed == [("phi_star", "node")]
