@@ -288,31 +288,35 @@ class _Built(NamedTuple):
 _NO_FRACTIONS = readonly(np.zeros(0, dtype=np.float64))
 
 
-def _construct(path: np.ndarray, F: np.ndarray, counts: np.ndarray) -> _Built:
-    """:func:`construct` of a C-contiguous int64 path and flat fractions (``counts[s]`` for segment ``s``)."""
+def _construct(path: np.ndarray, F: np.ndarray, counts: np.ndarray, fractions: tuple | None = None) -> _Built:
+    """:func:`construct` of a C-contiguous int64 path and flat fractions (``counts[s]`` for segment ``s``).
+
+    ``F`` becomes the (read-only) base of the used fractions: the caller hands it over.
+    ``fractions``: the per-segment fractions the construction uses, when the caller knows them
+    already (a plain approach's rule: the same values as the views of ``F`` made here otherwise).
+    """
     err, seg, fl, ints, m, n = _construct_kernel(path, F, counts)
-    if err == 1:
-        o = int(counts[:seg].sum())
-        raise PlanningError(f"fractions: segment {seg} needs strictly increasing values in (0, 1), "
-                            f"got {F[o:o + counts[seg]].tolist()}")
-    if err == 2:
+    if err:
+        if err == 1:
+            o = int(counts[:seg].sum())
+            raise PlanningError(f"fractions: segment {seg} needs strictly increasing values in (0, 1), "
+                                f"got {F[o:o + counts[seg]].tolist()}")
         raise PlanningError(f"fractions: interior segment {seg} needs at least one inserted point")
     fl.setflags(write=False)
     ints.setflags(write=False)
-    st = fl[:2 * m].reshape(m, 2)
-    ctrl = fl[2 * m:2 * m + 6 * n].reshape(n, 3, 2)
-    power = fl[2 * m + 6 * n:].reshape(n, 3, 2)
-    deg, corners = ints[n:2 * n], ints[2 * n:3 * n]
-    il = ints.tolist()
-    pieces = tuple([st[a:a + d + 1] for a, d in zip(il[:n], il[n:2 * n])])
-    F.setflags(write=False)  # C-contiguous float64 already (the kernel took it)
-    used = il[3 * n:]
-    out = []
-    o = 0
-    for c in counts.tolist():
-        out.append(F[o:o + c] if c and used[o] else _NO_FRACTIONS)
-        o += c
-    return _Built(pieces, tuple(out), corners, ctrl, deg, power)
+    c = 6 * n
+    ctrl = fl[:c].reshape(n, 3, 2)
+    ends = fl[2 * c:].reshape(n, 2, 2)
+    deg = ints[:n]
+    # a quadratic piece is its control points, a linear one its two ends: indexing a row costs a
+    # third of slicing the stations
+    pieces = tuple([ctrl[i] if d == 2 else ends[i] for i, d in enumerate(deg.tolist())])
+    if fractions is None:  # views of F, so F is read-only from now on
+        F.setflags(write=False)  # C-contiguous float64 already (the kernel took it)
+        r = ints[2 * n:].tolist()
+        k = len(r) // 2
+        fractions = tuple([F[a:b] if a < b else _NO_FRACTIONS for a, b in zip(r[:k], r[k:])])
+    return _Built(pieces, fractions, ints[n:2 * n], ctrl, deg, fl[c:2 * c].reshape(n, 3, 2))
 
 
 def quadratic_arc_length(p0: np.ndarray, p1: np.ndarray, p2: np.ndarray) -> float:
@@ -381,14 +385,6 @@ class AdaptiveStep(ValueEq):
         object.__setattr__(self, "ok", bool(self.ok))
         object.__setattr__(self, "pieces", tuple(np.asarray(p, dtype=np.float64) for p in self.pieces))
         object.__setattr__(self, "fractions", tuple(np.asarray(f, dtype=np.float64) for f in self.fractions))
-
-    @classmethod
-    def _of(cls, iteration: int, pieces: tuple, fractions: tuple, tightened: np.ndarray, ok: bool) -> "AdaptiveStep":
-        """A step from trusted parts: float64 pieces and fractions, a read-only int64 ``tightened``."""
-        self = object.__new__(cls)
-        self.__dict__.update(iteration=int(iteration), pieces=pieces, fractions=fractions, tightened=tightened,
-                             ok=bool(ok))
-        return self
 
 
 @dataclass(frozen=True, eq=False)
@@ -471,15 +467,16 @@ class Trajectory(ValueEq):
 
     @classmethod
     def _built(cls, approach: str, path: np.ndarray, built: "_Built", *, iterations: int = 0,
-               converged: bool | None = None, history: tuple = (), driver: str | None = None) -> "Trajectory":
+               converged: bool | None = None, history: tuple = (), driver: str | None = None,
+               samples: tuple | None = None, lengths: np.ndarray | None = None) -> "Trajectory":
         """A trajectory from :func:`_construct`'s output, trusted: no conversions or checks
-        (``approach``/``driver`` canonical, ``path`` a read-only k×2 int64 array)."""
+        (``approach``/``driver`` canonical, ``path`` a read-only k×2 int64 array; ``samples`` and
+        ``lengths``, when given, what :meth:`_adopt_samples` kept for the same pieces)."""
         self = object.__new__(cls)
-        d = self.__dict__
-        d.update(approach=approach, path=path, pieces=built.pieces, fractions=built.fractions,
-                 iterations=int(iterations), converged=None if converged is None else bool(converged),
-                 history=tuple(history), driver=driver, _ctrl=built.ctrl, _deg=built.deg, _power=built.power,
-                 _samples=None, _lengths=None)
+        self.__dict__.update(approach=approach, path=path, pieces=built.pieces, fractions=built.fractions,
+                             iterations=int(iterations), converged=None if converged is None else bool(converged),
+                             history=tuple(history), driver=driver, _ctrl=built.ctrl, _deg=built.deg,
+                             _power=built.power, _samples=samples, _lengths=lengths)
         return self
 
     # ------------------------------------------------------------------ basics
@@ -581,13 +578,16 @@ class Trajectory(ValueEq):
     def _adopt_samples(self, fl: np.ndarray, idx: np.ndarray) -> np.ndarray:
         """Keep :func:`_sample_kernel`'s output ``(fl, idx)`` as the samples unless sampled already
         (then the same values); the sample points."""
-        if self._samples is None:  # type: ignore[attr-defined]
+        d = self.__dict__
+        if d["_samples"] is None:
             fl.setflags(write=False)
             idx.setflags(write=False)
-            n, m = self.n_pieces, len(idx)
-            object.__setattr__(self, "_samples", (fl[n:n + 2 * m].reshape(m, 2), idx, fl[n + 2 * m:]))
-            object.__setattr__(self, "_lengths", fl[:n])
-        return self._samples[0]  # type: ignore[attr-defined]
+            n, m = len(self.pieces), len(idx)
+            pts = fl[n:n + 2 * m].reshape(m, 2)
+            d["_samples"] = (pts, idx, fl[n + 2 * m:])
+            d["_lengths"] = fl[:n]
+            return pts
+        return d["_samples"][0]
 
     def sample(self) -> np.ndarray:
         """m×2 float64 sample points (read-only; rule in the module docstring)."""
@@ -599,7 +599,7 @@ class Trajectory(ValueEq):
         return s[1], s[2]
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, no_cfunc_wrapper=True)
 def _point(ctrl: np.ndarray, deg: np.ndarray, i: int, u: float) -> tuple[float, float]:
     """``P_i(u)``: Eq. 6 for a linear piece, Eq. 7 in Bernstein form for a quadratic one."""
     s = 1.0 - u
@@ -609,7 +609,7 @@ def _point(ctrl: np.ndarray, deg: np.ndarray, i: int, u: float) -> tuple[float, 
             s * s * ctrl[i, 0, 1] + 2.0 * s * u * ctrl[i, 1, 1] + u * u * ctrl[i, 2, 1])
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, no_cfunc_wrapper=True)
 def _evaluate(ctrl: np.ndarray, deg: np.ndarray, idx: np.ndarray, t: np.ndarray) -> np.ndarray:
     out = np.empty((idx.shape[0], 2))
     for k in range(idx.shape[0]):
@@ -617,7 +617,7 @@ def _evaluate(ctrl: np.ndarray, deg: np.ndarray, idx: np.ndarray, t: np.ndarray)
     return out
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, no_cfunc_wrapper=True)
 def _arc_length(power: np.ndarray, deg: np.ndarray, i: int) -> float:
     """:func:`quadratic_arc_length` of piece ``i`` from its power coefficients (same formulas and cases)."""
     bx, by, cx, cy = power[i, 1, 0], power[i, 1, 1], power[i, 2, 0], power[i, 2, 1]
@@ -651,7 +651,7 @@ def _arc_length(power: np.ndarray, deg: np.ndarray, i: int) -> float:
     return res
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, no_cfunc_wrapper=True)
 def _arc_lengths(power: np.ndarray, deg: np.ndarray) -> np.ndarray:
     """:func:`_arc_length` of every piece."""
     out = np.empty(power.shape[0])
@@ -660,7 +660,7 @@ def _arc_lengths(power: np.ndarray, deg: np.ndarray) -> np.ndarray:
     return out
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, no_cfunc_wrapper=True)
 def _sample_kernel(ctrl: np.ndarray, deg: np.ndarray, power: np.ndarray):
     """Arc lengths of the ``n`` pieces and the ``m`` samples of the module docstring:
     ``(floats, piece)``, ``floats`` packing the lengths, the points (m×2) and their ``t``."""
@@ -691,17 +691,19 @@ def _sample_kernel(ctrl: np.ndarray, deg: np.ndarray, power: np.ndarray):
     return fl, idx
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, no_cfunc_wrapper=True)
 def _construct_kernel(path: np.ndarray, F: np.ndarray, counts: np.ndarray):
     """:func:`construct` on flat fractions ``F`` (``counts[s]`` of them for path segment ``s``).
 
     Returns ``(error, segment, floats, ints, m, n)``: ``error`` 1 for bad fractions on
-    ``segment``, 2 for an interior segment without any, else 0; ``floats`` packs the ``m``
-    stations (m×2), then ``ctrl`` and ``power`` (n×3×2 each, as :class:`Trajectory` keeps
-    them) of the ``n`` pieces; ``ints`` packs per piece its first station, its degree and
-    its corner (the path index it turns at, -1 if linear), then per fraction of ``F``
-    whether it is used (piece ``i`` is ``stations[first_i : first_i + deg_i + 1]``). Two
-    arrays, because handing an array back to Python costs about a microsecond each.
+    ``segment``, 2 for an interior segment without any, else 0; ``m`` stations (the path's
+    kept waypoints and the inserted points) make ``n`` pieces; ``floats`` packs ``ctrl`` and
+    ``power`` (n×3×2 each, as :class:`Trajectory` keeps them) and every piece's two ends
+    (n×2×2): a quadratic piece's control points are its ``ctrl`` row, a linear piece's its
+    ends. ``ints`` packs the pieces' degrees, their corners (the path index a piece turns at,
+    -1 if linear), then per path segment ``s`` the range ``[lo_s, hi_s)`` of ``F`` it uses
+    (all lows, then all highs; empty when unused: a zero-length segment, a lone segment).
+    Two arrays, because handing an array back to Python costs about a microsecond each.
     """
     k = path.shape[0]
     nf = F.shape[0]
@@ -780,28 +782,29 @@ def _construct_kernel(path: np.ndarray, F: np.ndarray, counts: np.ndarray):
             i += 1
             e += d
     n = starts.shape[0]
-    out = np.zeros(2 * nst + 12 * n)
-    for e in range(nst):
-        out[2 * e], out[2 * e + 1] = st[e, 0], st[e, 1]
-    c0, w0 = 2 * nst, 2 * nst + 6 * n  # ctrl[i, j, d] at c0 + 6i + 2j + d, power likewise at w0
+    out = np.zeros(16 * n)
+    w0, e0 = 6 * n, 12 * n  # ctrl[i, j, d] at 6i + 2j + d, power likewise at w0, ends[i, j, d] at e0 + 4i + 2j + d
     for i in range(n):
         a = starts[i]
         for d in range(2):
-            c, w = c0 + 6 * i + d, w0 + 6 * i + d
+            c, w, x = 6 * i + d, w0 + 6 * i + d, e0 + 4 * i + d
             p0 = st[a, d]
             if degs[i] == 1:
                 p1 = st[a + 1, d]
                 out[c], out[c + 2], out[c + 4] = p0, 0.5 * (p0 + p1), p1
                 out[w], out[w + 2] = p0, p1 - p0
+                out[x], out[x + 2] = p0, p1
             else:
                 p1, p2 = st[a + 1, d], st[a + 2, d]
                 out[c], out[c + 2], out[c + 4] = p0, p1, p2
                 out[w], out[w + 2], out[w + 4] = p0, 2.0 * (p1 - p0), p0 - 2.0 * p1 + p2
-    ints = np.empty(3 * n + nf, dtype=np.int64)
+                out[x], out[x + 2] = p0, p2
+    ints = np.empty(2 * n + 2 * (k - 1), dtype=np.int64)
     for i in range(n):
-        ints[i], ints[n + i], ints[2 * n + i] = starts[i], degs[i], corners[i]
-    for f in range(nf):
-        ints[3 * n + f] = used[f]
+        ints[i], ints[n + i] = degs[i], corners[i]
+    for s in range(k - 1):  # a segment's fractions are used all or none
+        ints[2 * n + s] = off[s]
+        ints[2 * n + k - 1 + s] = off[s] + counts[s] if counts[s] and used[off[s]] else off[s]
     return 0, -1, out, ints, nst, n
 
 
