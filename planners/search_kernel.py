@@ -863,6 +863,8 @@ def _make_search(algo, risk_mode):
                             # it (a shortcut over risky cells), so keep the cheaper path.
                             try_path2 = False
                     if try_path2:
+                        # count, check, record: as at the other two line-of-sight sites, written out,
+                        # since a helper taking the trace buffers measured 11-18 % slower (untraced)
                         los_checks += 1
                         ok = los_kernel(passable, psx, psy, nx, ny)
                         if trace:
