@@ -24,7 +24,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from .arrays import readonly
-from .bezier import _HALF, _NO_FRACTIONS, _QUARTERS, Trajectory, _Built, _construct, as_path
+from .bezier import _HALF, _NO_FRACTIONS, _QUARTERS, Trajectory, _Built, _construct, as_path, flat_plain_fractions
 from .metrics import ShapeMetrics, _shape_metrics, shape_metrics
 from .validate import ExactValidator, Verdict, judge, rounding_verdicts
 
@@ -123,15 +123,15 @@ class PathWork:
 
     def plain(self, approach: str) -> _Built:
         """The pieces of a fixed approach (:data:`planners.bezier.PLAIN_APPROACHES`), constructed once:
-        :func:`planners.bezier.flat_plain_fractions`' rule, laid out here with lists (the same arrays)."""
+        :func:`planners.bezier.flat_plain_fractions`' rule; on a search's path (no zero-length segment)
+        sliced from constant rows instead (the same arrays, cheaper than the rule's)."""
         built = self._named.get(approach)
         if built is None:
             f = _HALF if approach in ("bezier1", "bezier3") else _QUARTERS
             k = f.size
             ends = approach in ("bezier1", "bezier2")  # no points on the first and the last segment
-            segs = self._segs
             nseg = len(self.path) - 1
-            if 1 < nseg == len(segs) and nseg <= _ROW:  # no zero-length segment (a search's path): slices
+            if 1 < nseg == len(self._segs) and nseg <= _ROW:  # no zero-length segment (a search's path): slices
                 w = nseg - 2 if ends else nseg
                 F = _FRACTION_ROWS[k][:k * w].copy()
                 C = _COUNT_ROWS[k][:nseg].copy()
@@ -140,14 +140,9 @@ class PathWork:
                     fractions = (_NO_FRACTIONS, *(f,) * w, _NO_FRACTIONS)
                 else:
                     fractions = (f,) * nseg
-            else:
-                with_points = segs[1:-1] if ends else segs
-                counts = [0] * max(nseg, 0)
-                for s in with_points:
-                    counts[s] = k
-                used = f if len(segs) > 1 else _NO_FRACTIONS  # a lone segment is one linear piece
-                fractions = tuple([used if c else _NO_FRACTIONS for c in counts])
-                F, C = np.array(f.tolist() * len(with_points), dtype=np.float64), np.array(counts, dtype=np.int64)
+            else:  # zero-length segments, a lone segment or a very long path: the rule itself (fresh arrays)
+                F, C = flat_plain_fractions(approach, self.segments, max(nseg, 0))
+                fractions = None  # the construction's views of F
             built = self._named[approach] = self._new_curve(F, C, fractions)
         return built
 
