@@ -673,7 +673,7 @@ def _reset_workspace(touched, n_touched, g, parent, closed, pos):
 
 
 # ----------------------------------------------------------------------- the search
-def _make_search(algo, risk_mode):
+def _make_search(algo, risk_mode, name):
     """The compiled search of planner ``algo`` under ``risk_mode``: see :func:`search`.
 
     ``algo`` and ``risk_mode`` are constants of the kernel (closure variables), so numba
@@ -682,10 +682,9 @@ def _make_search(algo, risk_mode):
     first plan compiles only the code its planner runs, ~5 s of CPU for Phi* under node
     risk against ~7 s for the one kernel of every planner and model this replaces, and the
     results are the same, bit for bit (the branches pruned are those the constants never
-    take). numba caches each kernel apart (its cache key holds the closure's values).
+    take). ``name`` is the kernel's own (its module global's), see below.
     """
 
-    @njit(cache=True, nogil=True, error_model="numpy", no_cfunc_wrapper=True)
     def search(passable, risk, sx, sy, gx, gy, kg, kh, ke, trace,
                g, parent, closed, pos, hcell, hf, hh, bnd, wnd, touched):
         h, w = passable.shape
@@ -902,19 +901,27 @@ def _make_search(algo, risk_mode):
         _reset_workspace(touched, n_touched, g, parent, closed, pos)
         return found, path, g_goal, expanded, los_checks, guard_rejects, ibuf, fbuf, n_ev
 
-    return search
+    # A name of its own per kernel: numba names a compiled function's environment (the
+    # Python objects its machine code uses, e.g. the dtypes of the arrays it returns) after
+    # the function's qualified name and a counter of the compiling process. Eight closures
+    # named alike, compiled by different processes (one `uavplan plan` per planner), could
+    # reach the cache under one environment name; a process that then loaded two of them
+    # gave the second the first's environment ("NRT_adapt_ndarray_to_python: 'descr' is
+    # NULL" on Phi* then A*, tests/planners/test_search_kernels.py).
+    search.__name__ = search.__qualname__ = name
+    return njit(cache=True, nogil=True, error_model="numpy", no_cfunc_wrapper=True)(search)
 
 
 # The compiled searches, one per (planner, risk model): module globals, so that
 # tools.compile_note finds them (it guards every planners kernel it finds in a module).
-_search_a_star_node = _make_search(A_STAR, NODE_RISK)
-_search_a_star_segment = _make_search(A_STAR, SEGMENT_RISK)
-_search_basic_theta_node = _make_search(BASIC_THETA, NODE_RISK)
-_search_basic_theta_segment = _make_search(BASIC_THETA, SEGMENT_RISK)
-_search_lazy_theta_node = _make_search(LAZY_THETA, NODE_RISK)
-_search_lazy_theta_segment = _make_search(LAZY_THETA, SEGMENT_RISK)
-_search_phi_star_node = _make_search(PHI_STAR, NODE_RISK)
-_search_phi_star_segment = _make_search(PHI_STAR, SEGMENT_RISK)
+_search_a_star_node = _make_search(A_STAR, NODE_RISK, "_search_a_star_node")
+_search_a_star_segment = _make_search(A_STAR, SEGMENT_RISK, "_search_a_star_segment")
+_search_basic_theta_node = _make_search(BASIC_THETA, NODE_RISK, "_search_basic_theta_node")
+_search_basic_theta_segment = _make_search(BASIC_THETA, SEGMENT_RISK, "_search_basic_theta_segment")
+_search_lazy_theta_node = _make_search(LAZY_THETA, NODE_RISK, "_search_lazy_theta_node")
+_search_lazy_theta_segment = _make_search(LAZY_THETA, SEGMENT_RISK, "_search_lazy_theta_segment")
+_search_phi_star_node = _make_search(PHI_STAR, NODE_RISK, "_search_phi_star_node")
+_search_phi_star_segment = _make_search(PHI_STAR, SEGMENT_RISK, "_search_phi_star_segment")
 
 #: The compiled search of each ``(planner code, risk model)``.
 SEARCHES = {

@@ -74,9 +74,9 @@ _noted = False
 def _cache_entries(dispatcher) -> list:
     """The keys of numba's cache index that hold ``dispatcher``'s code (raises where numba's internals differ).
 
-    A kernel made in a closure shares its index file with the others made by the same code
-    (the search of each planner, :func:`planners.search_kernel._make_search`); numba keys
-    each entry with hashes of the bytecode and of the closure's values, which tell them apart.
+    numba keys each entry with hashes of the bytecode and of a closure's values (the
+    searches of :func:`planners.search_kernel._make_search`, each in an index file of its
+    own now, are closures).
     """
     cache = dispatcher._cache
     index = cache._cache_file._load_index()  # {} when missing or stale

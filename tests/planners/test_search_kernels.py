@@ -89,7 +89,60 @@ def test_a_plan_compiles_only_its_own_planners_code(tmp_path):
     out = subprocess.run([sys.executable, "-c", COMPILED_BY_AN_A_STAR_PLAN], capture_output=True, text=True,
                          check=True, env=env, timeout=600).stdout
     names = json.loads(out.splitlines()[-1])
-    assert names.count("planners.search_kernel._make_search.<locals>.search") == 1
+    assert names.count("planners.search_kernel._search_a_star_node") == 1
     assert "planners.search_kernel._heap_down" in names  # the shared code is compiled with it
     assert not {"planners.search_kernel._update_bounds", "planners.search_kernel._in_range",
                 "planners.line_of_sight.los_kernel"} & set(names)
+
+
+#: Compile (or load) the searches named in sys.argv[1:], plan with each, and print each
+#: kernel's compiled names: its symbol and the name of its environment (numba's Python
+#: objects for the machine code), with the plan's result.
+NAMES_OF_LOADED = """
+import json, sys
+from planners import Environment, plan
+from planners import search_kernel as k
+from planners.search import ALGORITHMS
+env = Environment.random(30, 3, keep_clear=((2, 2), (27, 27)))
+out = {}
+for algorithm in sys.argv[1:]:
+    r = plan(env, (2, 2), (27, 27), algorithm=algorithm, trace=True)
+    d = k.SEARCHES[ALGORITHMS[algorithm].code, k.NODE_RISK]
+    (cres,) = d.overloads.values()
+    out[algorithm] = [cres.fndesc.mangled_name, cres.environment.env_name, r.found, r.path.tolist(), r.cost.hex()]
+print(json.dumps(out))
+"""
+
+
+def test_searches_compiled_by_different_processes_load_together(tmp_path):
+    # The eight searches are closures of one function. Each process numbers the functions
+    # it compiles from 1, and numba names a function's symbol and its environment after its
+    # qualified name and that number: named alike, Phi* compiled by one `uavplan plan` and
+    # A* by the next reached the cache under the same names, and a process that loaded both
+    # ran A* with Phi*'s environment (it failed with "NRT_adapt_ndarray_to_python: 'descr'
+    # is NULL" where their constants differed; a wrong dtype could have been read silently).
+    # Compiled apart, loaded together: distinct names, and the plans of a process that
+    # compiled both itself.
+    import json
+    import os
+    import subprocess
+    import sys
+
+    from tests.tools.conftest import ROOT
+
+    env = {**os.environ, "PYTHONPATH": str(ROOT), "NUMBA_CACHE_DIR": str(tmp_path / "cache")}
+
+    def run(*algorithms, cache=True):
+        e = env if cache else {**env, "NUMBA_CACHE_DIR": str(tmp_path / "other")}
+        out = subprocess.run([sys.executable, "-c", NAMES_OF_LOADED, *algorithms], capture_output=True, text=True,
+                             check=True, env=e, timeout=600).stdout
+        return json.loads(out.splitlines()[-1])
+
+    run("phi_star")
+    run("a_star")
+    loaded = run("phi_star", "a_star")
+    assert loaded["phi_star"][0] != loaded["a_star"][0]  # symbols
+    assert loaded["phi_star"][1] != loaded["a_star"][1]  # environments
+    both = run("phi_star", "a_star", cache=False)  # one process compiles both: numbered apart anyway
+    assert [v[2:] for v in loaded.values()] == [v[2:] for v in both.values()]
+    assert all(v[2] for v in loaded.values())

@@ -168,7 +168,7 @@ def test_a_first_plan_compiles_each_kernel_once_shared_by_two_processes(tmp_path
     name = lambda names: {n.split("(")[0] for n in names}  # noqa: E731
     # the search of the first plan's planner and risk model (Phi*, node risk: one of the eight
     # kernels, once — the duplicate check above), with Phi*'s own bound update
-    assert "planners.search_kernel._make_search.<locals>.search" in name(parent)
+    assert "planners.search_kernel._search_phi_star_node" in name(parent)
     assert "planners.search_kernel._update_bounds" in name(parent)
     assert "planners.bezier._construct_kernel" in name(child)
     # and the two kernels the recording calls after the run (tools.compile_note._recording_steps)
