@@ -646,7 +646,7 @@ def _arc_length(power: np.ndarray, deg: np.ndarray, i: int) -> float:
     for t in (1.0, 0.0):
         q = max(a * t * t + b * t + c, 0.0)
         u = 2.0 * a * t + b
-        F = u * np.sqrt(q) / (4.0 * a) + D / (8.0 * a * sa) * np.arcsinh(u / sd)
+        F = u * np.sqrt(q) / (4.0 * a) + D / (8.0 * a * sa) * math.asinh(u / sd)
         res = F if t == 1.0 else res - F
     return res
 

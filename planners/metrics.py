@@ -326,7 +326,7 @@ def _metrics_kernel(ctrl: np.ndarray, deg: np.ndarray, power: np.ndarray, length
         if bx * cy - by * cx == 0.0 and dot < 0.0:
             turn[i] = np.pi
         else:
-            turn[i] = np.arctan2(abs(bx * ey - by * ex), dot)
+            turn[i] = math.atan2(abs(bx * ey - by * ex), dot)
     gap, tjump, ratio, kjump = out[:m], out[m:2 * m], out[2 * m:3 * m], out[3 * m:4 * m]
     g1 = c1 = g2 = c2 = True
     for i in range(m):
@@ -339,7 +339,7 @@ def _metrics_kernel(ctrl: np.ndarray, deg: np.ndarray, power: np.ndarray, length
             tjump[i] = np.nan
             tj0[i] = 0.0
         else:
-            tjump[i] = tj0[i] = np.arctan2(abs(v1x * v0y - v1y * v0x), v1x * v0x + v1y * v0y)
+            tjump[i] = tj0[i] = math.atan2(abs(v1x * v0y - v1y * v0x), v1x * v0x + v1y * v0y)
         ratio[i] = sp1 / sp0 if sp0 > 0.0 else np.nan
         kjump[i] = abs(_curvature(power, j, 0.0) - _curvature(power, i, 1.0))
         acc = np.hypot((2.0 * power[j, 2, 0] + 0.0) - (2.0 * power[i, 2, 0] + 0.0),
