@@ -119,16 +119,36 @@ def cold_start(*, rounds: int = 1) -> dict:
     out: dict = {"load": _load(), "rounds": []}
     for _ in range(rounds):
         with tempfile.TemporaryDirectory(prefix="uavplan-numba-") as cache, \
+                tempfile.TemporaryDirectory(prefix="uavplan-numba-") as cache2, \
                 tempfile.TemporaryDirectory(prefix="uavplan-runs-") as runs:
-            env = {"NUMBA_CACHE_DIR": cache}
-            out["rounds"].append({
-                "cli_cold": _timed(cli + ["--out", runs], env),
-                "cli_warm": _timed(cli + ["--out", runs], env),
-                "cli_warm_no_record": _timed(cli + ["--no-record"], env),
-                "library_warm": _timed([sys.executable, "-c", _LIBRARY_FIRST_PLAN], env),
-            })
+            env = {"NUMBA_CACHE_DIR": cache, "UAVPLAN_FIRST_RUN": ""}
+            r = {"cli_cold": _timed(cli + ["--out", runs], env)}
+            r["background_s"] = _background_done(env, r["cli_cold"])
+            r["cli_warm"] = _timed(cli + ["--out", runs], env)
+            r["cli_warm_no_record"] = _timed(cli + ["--no-record"], env)
+            r["library_warm"] = _timed([sys.executable, "-c", _LIBRARY_FIRST_PLAN], env)
+            # the same first plan waiting for numba (no Python run): what a plan over tools.first_run's budget costs
+            r["cli_cold_compiled"] = _timed(cli + ["--out", runs], {"NUMBA_CACHE_DIR": cache2, "UAVPLAN_FIRST_RUN": "compile"})
+            out["rounds"].append(r)
     out["load_after"] = _load()
     return out
+
+
+_COMPILER_RUNNING = "from tools.first_run import shared_locks, compiler_running; print(compiler_running(shared_locks()))"
+
+
+def _background_done(env_extra: dict[str, str], first: dict, timeout: float = 600) -> float | None:
+    """Seconds from the start of the first plan (``first``, :func:`_timed`'s) until its background compiler is done."""
+    env = dict(os.environ)
+    env["PYTHONPATH"] = str(ROOT) + (os.pathsep + env["PYTHONPATH"] if env.get("PYTHONPATH") else "")
+    env.update(env_extra)
+    t0 = time.perf_counter() - first.get("wall_s", 0.0)
+    while time.perf_counter() - t0 < timeout:
+        p = subprocess.run([sys.executable, "-c", _COMPILER_RUNNING], env=env, capture_output=True, text=True)
+        if p.stdout.strip() != "True":
+            return time.perf_counter() - t0
+        time.sleep(0.25)
+    return None
 
 
 def _load() -> str:
@@ -144,7 +164,10 @@ def cold_start_targets(d: dict) -> list[tuple[str, str, str, bool | None]]:
 
     rows = []
     for key, what, limit in (
-        ("cli_cold", "first `uavplan plan` after install (empty numba cache, CLI default, recording)", COLD_TARGET_S),
+        ("cli_cold", "first `uavplan plan` after install (empty numba cache, CLI default, recording; "
+                     "the kernels' Python code while numba compiles in the background)", COLD_TARGET_S),
+        ("cli_cold_compiled", "the same, waiting for numba (`UAVPLAN_FIRST_RUN=compile`; a plan over the Python budget)",
+         None),
         ("library_warm", "warm `import planners` + first `plan()` (fresh process, cache filled)", WARM_TARGET_S),
         ("cli_warm", "warm `uavplan plan` (fresh process, cache filled, recording)", WARM_TARGET_S),
         ("cli_warm_no_record", "warm `uavplan plan --no-record` (fresh process, cache filled)", WARM_TARGET_S),
@@ -156,8 +179,14 @@ def cold_start_targets(d: dict) -> list[tuple[str, str, str, bool | None]]:
             continue
         wall = statistics.median(m["wall_s"] for m in ms)
         cpu = statistics.median(m["cpu_s"] for m in ms)
-        rows.append((what, f"{wall:.2f} s wall, {cpu:.2f} s CPU (median of {len(ms)})", f"≤ {limit:g} s",
-                     wall <= limit))
+        rows.append((what, f"{wall:.2f} s wall, {cpu:.2f} s CPU (median of {len(ms)})",
+                     "-" if limit is None else f"≤ {limit:g} s", None if limit is None else wall <= limit))
+        if key == "cli_cold":
+            bg = [r.get("background_s") for r in d["rounds"]]
+            done = [b for b in bg if b is not None]
+            rows.append(("  its background compiler, from the plan's start until numba's cache holds every kernel",
+                         f"{statistics.median(done):.1f} s wall (median of {len(done)})" if done else "not measured",
+                         "-", None))
     return rows
 
 

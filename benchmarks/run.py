@@ -356,15 +356,25 @@ class Suite:
         d = fresh.cold_start(rounds=1 if self.quick else 3)
         self.data["cold_start"] = d
         t = Table("Cold and warm start, fresh processes (each round on a new empty numba cache)",
-                  ["round", "first `uavplan plan`", "warm `uavplan plan`", "warm `plan --no-record`",
-                   "warm import + first `plan()`"])
-        keys = ("cli_cold", "cli_warm", "cli_warm_no_record", "library_warm")
+                  ["round", "first `uavplan plan` (Python, compiling behind)", "cache full after",
+                   "warm `uavplan plan`", "warm `plan --no-record`", "warm import + first `plan()`",
+                   "first plan waiting for numba"])
+        keys = ("cli_cold", "background_s", "cli_warm", "cli_warm_no_record", "library_warm", "cli_cold_compiled")
+
+        def cell(v):
+            if not isinstance(v, dict):
+                return "-" if v is None else f"{v:.1f} s"
+            return v.get("error", "")[:40] or f"{v['wall_s']:.2f} s ({v['cpu_s']:.2f} s CPU)"
+
         for i, r in enumerate(d["rounds"]):
-            t.add(i + 1, *(r[k].get("error", "")[:40] or f"{r[k]['wall_s']:.2f} s ({r[k]['cpu_s']:.2f} s CPU)"
-                           for k in keys))
-        t.notes.append(f"Load average before / after: {d['load']} / {d['load_after']}. CPU includes the child "
-                       "process that compiles the approach kernels beside the search on a first run (only when a "
-                       "CPU is spare).")
+            t.add(i + 1, *(cell(r.get(k)) for k in keys))
+        t.notes.append(f"Load average before / after: {d['load']} / {d['load_after']}. The first plan runs the "
+                       "kernels' Python code (tools.first_run) while a background process compiles them into the "
+                       "cache; its CPU is not in the first plan's (the process is not the plan's child once the "
+                       "plan has ended). 'cache full after': from the first plan's start until that process is "
+                       "done; the warm runs follow it. 'first plan waiting for numba': UAVPLAN_FIRST_RUN=compile "
+                       "on another empty cache, as a plan over the Python budget does; its CPU includes the child "
+                       "that compiles the approach kernels beside the search (only when a CPU is spare).")
         self.table("cold_start", t)
 
     # ------------------------------------------------------------ 6. recording

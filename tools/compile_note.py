@@ -16,7 +16,8 @@ recording calls, :func:`_recording_steps`). The child
 takes the steps from the front of that list; this process, once the search is compiled,
 from the end. Neither compiles what the other is compiling: while a process compiles a
 kernel or helper of ``planners`` it holds an exclusive ``flock`` on that function's lock
-file in a directory of this run (:func:`_compile_locks`); the other skips a step whose
+file in a directory shared by every process compiling into this cache
+(:func:`tools.first_run.shared_locks`, :func:`_compile_locks`); the other skips a step whose
 kernel is locked, and waits for a helper it needs, then loads it from the cache. numba
 writes each cache file to a temporary name and renames it into place, so a reader sees a
 whole file or none; a lock is released when its holder ends, however it ends, so were the
@@ -30,10 +31,8 @@ from __future__ import annotations
 
 import importlib
 import os
-import shutil
 import subprocess
 import sys
-import tempfile
 from contextlib import contextmanager
 from pathlib import Path
 
@@ -56,6 +55,8 @@ PLAN_KERNELS = (
 )
 #: The kernels of :data:`PLAN_KERNELS` that run after the search: compiled in the child process.
 APPROACH_KERNELS = PLAN_KERNELS[1:]
+#: The kernels a plan's recording calls after the run (:func:`_recording_steps`).
+RECORDING_KERNELS = (("planners.bezier", "_evaluate"), ("planners.validate", "_rounding_classes"))
 
 
 def plan_kernels(algorithm: str = "phi_star", risk: str = "node") -> tuple[tuple[str, str], ...]:
@@ -114,8 +115,11 @@ def note_first_compilation(kernels=PLAN_KERNELS, stream=None) -> bool:
     return True
 
 
-def _start_child(locks: str, prelude: str = ""):
+def _start_child(locks: str, prelude: str = "", work=None, detach: bool = False):
     """A child process that compiles :data:`APPROACH_KERNELS` into numba's cache (None: not started).
+
+    ``work``: ``(module, function, args)`` that it runs instead of :func:`_child` (the
+    background compiler of :mod:`tools.first_run`); ``detach``: in a session of its own.
 
     Forked where that is safe (Linux, this process has one thread): the child then starts
     with numba, ``planners`` and numba's compiler set-up (:func:`_compiler_setup`) already
@@ -129,16 +133,17 @@ def _start_child(locks: str, prelude: str = ""):
     """
     import threading
 
+    module, function, args = work or (__name__, "_child", (locks,))
     if hasattr(os, "fork") and sys.platform.startswith("linux") and threading.active_count() == 1:
-        return _fork_child(locks, prelude)
+        return _fork_child(prelude, module, function, args, detach)
     import planners
 
     roots = list(dict.fromkeys(str(Path(m.__file__).resolve().parent.parent) for m in (planners, sys.modules[__name__])))
     code = (f"import sys; sys.path[:0] = {roots!r}\n{prelude}\n"
-            f"from tools.compile_note import _child; _child({locks!r})")
+            f"from {module} import {function}; {function}(*{args!r})")
     try:
-        return subprocess.Popen([sys.executable, "-c", code], stdin=subprocess.DEVNULL,
-                                stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+        return subprocess.Popen([sys.executable, "-c", code], stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL,
+                                stderr=subprocess.DEVNULL, start_new_session=detach)
     except OSError:  # no process to spare: this process compiles everything, as before
         return None
 
@@ -178,8 +183,8 @@ class _Forked:
                 pass
 
 
-def _fork_child(locks: str, prelude: str):
-    """:func:`_start_child` by ``os.fork``: the child runs ``prelude`` and :func:`_child`, then ends with ``os._exit``.
+def _fork_child(prelude: str, module: str, function: str, args: tuple, detach: bool):
+    """:func:`_start_child` by ``os.fork``: the child runs ``prelude`` and ``module.function(*args)``, then ends with ``os._exit``.
 
     The child leaves this process's terminal alone (its standard streams go to
     ``/dev/null``), runs none of its exit handlers (it clears them; the prelude may add its
@@ -199,12 +204,14 @@ def _fork_child(locks: str, prelude: str):
         return _Forked(pid)
     status = 1
     try:
+        if detach:
+            os.setsid()
         null = os.open(os.devnull, os.O_RDWR)
         for fd in (0, 1, 2):
             os.dup2(null, fd)
         atexit._clear()
         exec(prelude, {"__name__": "__compile_child__"})
-        _child(locks)
+        getattr(importlib.import_module(module), function)(*args)
         status = 0
     except BaseException:  # noqa: BLE001 - whatever happens, the child ends here, never in the caller's code
         status = 1
@@ -389,13 +396,17 @@ def _spare_cpu() -> bool:
     return min(idle, cpus) - 1 > 0.25
 
 
-def prepare_plan_kernels(stream=None, meanwhile=None, algorithm: str = "phi_star", risk: str = "node") -> bool:
+def prepare_plan_kernels(stream=None, meanwhile=None, algorithm: str = "phi_star", risk: str = "node",
+                         locks: str | None = None, child: bool = True) -> bool:
     """Load the kernels a plan with ``algorithm`` under ``risk`` calls, or on a first run compile them (note on stderr, two processes).
 
     Returns whether a child process shared the compilation and ended well. Whatever it
     leaves uncompiled, this process compiles, as without it. ``meanwhile`` (a callable, or
     None) is other work of the command's that this process does meanwhile, on a first
-    run with a child only (first, while the child starts).
+    run with a child only (first, while the child starts). ``locks``: the lock directory
+    (default :func:`tools.first_run.shared_locks`, shared with a background compiler
+    that may be running); ``child=False``: no child of its own, the background compiler
+    shares the work (:func:`tools.first_run.first_plan`, no note: it printed its own).
     """
     from planners.cost import RISK_MODELS
     from planners.search import ALGORITHMS, warmup as _warmup
@@ -406,31 +417,34 @@ def prepare_plan_kernels(stream=None, meanwhile=None, algorithm: str = "phi_star
     def warmup() -> None:
         _warmup(algorithm, risk)
 
-    note_first_compilation(plan_kernels(algorithm, risk), stream=stream)
-    if fcntl is None or not uncached_kernels(APPROACH_KERNELS) or not _spare_cpu():
-        warmup()
-        return False
     from planners.run import warm_approaches
 
+    if child:
+        note_first_compilation(plan_kernels(algorithm, risk), stream=stream)
+    if fcntl is None or not uncached_kernels(APPROACH_KERNELS) or (child and not _spare_cpu()):
+        warmup()
+        return False
     steps = _plan_steps()  # imports every planners module a plan compiles, for _compile_locks
-    locks = tempfile.mkdtemp(prefix="uavplan-compile-")
+    if locks is None:
+        from .first_run import shared_locks
+
+        locks = shared_locks()
+    started = _start_child(locks) if child else None
+    if child and started is None:
+        warmup()
+        return False
     try:
-        child = _start_child(locks)
-        if child is None:
-            warmup()
-            return False
-        try:
-            with _compile_locks(locks):
-                if meanwhile is not None:  # while the child starts; the steps balance it out
-                    meanwhile()
-                warmup()  # the search kernel
-                _take_steps(steps[::-1], locks, tolerant=True)  # from the end of the child's list
-                warm_approaches()  # the child's kernels: loads, or waits for the one it is compiling
-            child.wait()
-        except BaseException:  # interrupted or failed: do not leave it compiling behind us
-            child.kill()
-            child.wait()
-            raise
-    finally:
-        shutil.rmtree(locks, ignore_errors=True)
-    return child.returncode == 0
+        with _compile_locks(locks):
+            if meanwhile is not None and started is not None:  # while the child starts; the steps balance it out
+                meanwhile()
+            warmup()  # the search kernel (waits for a background compiler's, if it is compiling it)
+            _take_steps(steps[::-1], locks, tolerant=True)  # from the end of the other's list
+            warm_approaches()  # the other's kernels: loads, or waits for the one it is compiling
+        if started is not None:
+            started.wait()
+    except BaseException:  # interrupted or failed: do not leave our child compiling behind us
+        if started is not None:
+            started.kill()
+            started.wait()
+        raise
+    return started is not None and started.returncode == 0

@@ -10,7 +10,7 @@ import os
 import sys
 from pathlib import Path
 
-from .compile_note import prepare_plan_kernels
+from .first_run import first_plan
 from .errors import UsageError
 from .flight_opts import (add_flight_arguments, check_flight_options, flight_cells, flight_header, flight_note,
                           flight_outputs, geotiff_environment, with_flight)
@@ -24,6 +24,9 @@ DEFAULT_SIZE = 50
 #: Largest random grid side the CLI plans (~70 bytes per cell: 4096² cells is ~1.1 GiB).
 MAX_SIZE = 4096
 DEFAULT_SEED = 7
+#: The ``config`` entry of a run whose kernels ran as Python (a first run, :mod:`tools.first_run`): its
+#: results are those of the compiled kernels, its timings are not.
+PYTHON_KERNELS = ("kernels", "python")
 
 
 def parse_cell(text: str, what: str) -> tuple[int, int]:
@@ -220,17 +223,23 @@ def run(args: argparse.Namespace) -> int:
         if args.campaign_size is None:
             raise UsageError("--campaign-seed: give the grid size of the run too (--campaign-size N)")
         density = {} if args.density is None else {"density": args.density}
-        prepare_plan_kernels(meanwhile=_recording_imports(args), algorithm=args.algorithm, risk=args.risk)
-        run_ = reproduce_run(args.campaign_seed, args.index, size=args.campaign_size, algorithm=args.algorithm,
-                             trace=not args.no_trace, risk=args.risk, buffer=args.buffer, altitude=args.altitude,
-                             **weights, **density)
-        return _finish(args, run_)
-    env, start, goal, env_config = environment_from_args(args)
-    config.update(env_config)
-    prepare_plan_kernels(meanwhile=_recording_imports(args), algorithm=args.algorithm, risk=args.risk)
-    run_ = make_run(env, start, goal, algorithm=args.algorithm, risk=args.risk,
-                    trace=not args.no_trace, config=config, **weights)
-    return _finish(args, run_)
+
+        def compute(python: bool):
+            run_ = reproduce_run(args.campaign_seed, args.index, size=args.campaign_size, algorithm=args.algorithm,
+                                 trace=not args.no_trace, risk=args.risk, buffer=args.buffer, altitude=args.altitude,
+                                 **weights, **density)
+            if python:
+                run_.config[PYTHON_KERNELS[0]] = PYTHON_KERNELS[1]
+            return run_
+    else:
+        env, start, goal, env_config = environment_from_args(args)
+        config.update(env_config)
+
+        def compute(python: bool):
+            return make_run(env, start, goal, algorithm=args.algorithm, risk=args.risk, trace=not args.no_trace,
+                            config={**config, **dict([PYTHON_KERNELS] if python else [])}, **weights)
+    return first_plan(compute, lambda run_: _finish(args, run_), algorithm=args.algorithm, risk=args.risk,
+                      meanwhile=_recording_imports(args))
 
 
 def _recording_imports(args: argparse.Namespace):
@@ -272,6 +281,10 @@ def _fmt(v: float) -> str:
     return "-" if v is None or (isinstance(v, float) and math.isnan(v)) else f"{v:.3f}"
 
 
+def _python_note(s: dict) -> str:
+    return " (the kernels' Python code: a first run)" if s.get("kernels") == "python" else ""
+
+
 def format_summary(s: dict, *, color: bool = False) -> str:
     """The plan summary; ``color`` puts each approach's palette colour (a swatch) before its name (for terminals)."""
     from uavlog.palette import ansi_swatch
@@ -280,10 +293,11 @@ def format_summary(s: dict, *, color: bool = False) -> str:
     head = f"run {s['run_id']}: {s['algorithm']} on {s['environment']}, {tuple(s['start'])} -> {tuple(s['goal'])}"
     if r["found"]:
         lines = [head, f"  found: {r['found']}   length: {_fmt(r['length'])}   cost: {_fmt(r['cost'])}   "
-                       f"waypoints: {r['waypoints']}   expanded: {r['expanded']}   runtime: {r['runtime_s'] * 1000:.2f} ms"]
+                       f"waypoints: {r['waypoints']}   expanded: {r['expanded']}   runtime: {r['runtime_s'] * 1000:.2f} ms"
+                       + _python_note(s)]
     else:
         lines = [head, f"  no path: {s['no_path_reason']}",
-                 f"  expanded: {r['expanded']}   runtime: {r['runtime_s'] * 1000:.2f} ms"]
+                 f"  expanded: {r['expanded']}   runtime: {r['runtime_s'] * 1000:.2f} ms" + _python_note(s)]
     if s["cleared"]:
         cells = ", ".join(str(tuple(c)) for c in s["cleared"])
         lines.insert(1, f"  map altered: open ground forced at {cells} and around them "

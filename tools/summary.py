@@ -43,6 +43,8 @@ def run_summary(run) -> dict:
         "weights": list(run.weights),
         "risk": run.risk,
         "search": search,
+        # "python" when the kernels ran as Python (a first run, tools.first_run): the timings are Python's
+        "kernels": run.config.get("kernels", "compiled"),
         "no_path_reason": None if run.search.found else no_path_reason(run.env, run.start, run.goal),
         "approaches": [],
     }
