@@ -815,3 +815,8 @@ def _collinear_length(B: np.ndarray, C: np.ndarray, t0: np.ndarray) -> np.ndarra
     first = np.hypot(*(B * tt + C * tt * tt).T)  # |P(t0) - P(0)|, or the whole chord |B + C|
     second = np.hypot(*(B * (1.0 - tt) + C * (1.0 - tt * tt)).T)  # |P(1) - P(t0)|, 0 without a turn
     return first + np.where(inside, second, 0.0)
+
+
+from .compile_lock import guard as _guard  # noqa: E402 - after every kernel of the module
+
+_guard(globals())

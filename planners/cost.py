@@ -134,3 +134,8 @@ def path_cost(env, path: np.ndarray, weights=DEFAULT_WEIGHTS, risk: str = "node"
         d = math.sqrt(float((b[0] - a[0]) ** 2 + (b[1] - a[1]) ** 2))
         g += kg * d + ke * segment_risk(env.risk, int(a[0]), int(a[1]), int(b[0]), int(b[1]))
     return g
+
+
+from .compile_lock import guard as _guard  # noqa: E402 - after every kernel of the module
+
+_guard(globals())

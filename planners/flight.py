@@ -400,3 +400,8 @@ def chosen_approach(run: Any, flights: dict[str, TimedTrajectory]) -> str | None
     ok = [rec.trajectory.label for rec in run.approaches if rec.verdicts[("exact", True)].ok]
     pool = [a for a in flights if a in ok] or list(flights)
     return min(pool, key=lambda a: (flights[a].duration, a))
+
+
+from .compile_lock import guard as _guard  # noqa: E402 - after every kernel of the module
+
+_guard(globals())

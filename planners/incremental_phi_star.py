@@ -421,3 +421,8 @@ def warmup() -> None:
         ips.plan(one, zero, (0, 0), trace=traced)
         ips.plan(one, zero, (0, 0), np.zeros((1, 2), dtype=np.int64), trace=traced)
     _warm = True
+
+
+from .compile_lock import guard as _guard  # noqa: E402 - after every kernel of the module
+
+_guard(globals())

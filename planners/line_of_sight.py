@@ -131,3 +131,8 @@ def line_of_sight(env, a: tuple[int, int], b: tuple[int, int], *, safety: bool =
         raise PlanningError(f"line_of_sight: expected two (x, y) integer cells, got {a!r}, {b!r}") from None
     free = ~env.forbidden(safety=safety)
     return bool(los_kernel(free.view(np.uint8), x0, y0, x1, y1))
+
+
+from .compile_lock import guard as _guard  # noqa: E402 - after every kernel of the module
+
+_guard(globals())

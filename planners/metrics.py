@@ -389,3 +389,8 @@ def _shape_metrics(traj: Trajectory, poly: np.ndarray, lengths: np.ndarray | Non
                       joint_gap=fl[:j], joint_tangent_jump=fl[j:2 * j], joint_speed_ratio=fl[2 * j:3 * j],
                       joint_curvature_jump=fl[3 * j:4 * j], g1=g1, c1=c1, g2=g2, c2=c2)
     return m
+
+
+from .compile_lock import guard as _guard  # noqa: E402 - after every kernel of the module
+
+_guard(globals())

@@ -948,3 +948,8 @@ def search(passable, risk, sx, sy, gx, gy, kg, kh, ke, risk_mode, algo, trace,
     """
     return SEARCHES[algo, risk_mode](passable, risk, sx, sy, gx, gy, kg, kh, ke, trace,
                                      g, parent, closed, pos, hcell, hf, hh, bnd, wnd, touched)
+
+
+from .compile_lock import guard as _guard  # noqa: E402 - after every kernel of the module
+
+_guard(globals())

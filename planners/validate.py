@@ -888,3 +888,8 @@ def validate_exact(env: Environment, traj: Trajectory, *, safety: bool = True) -
     else:
         _CACHE.move_to_end(key)
     return v.validate(traj, safety=safety)
+
+
+from .compile_lock import guard as _guard  # noqa: E402 - after every kernel of the module
+
+_guard(globals())

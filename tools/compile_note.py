@@ -265,54 +265,27 @@ def _child(locks: str) -> None:
 
 
 def _lock_path(locks: str, module: str, name: str) -> str:
-    return os.path.join(locks, f"{module}.{name}.lock")
+    from planners.compile_lock import lock_path
+
+    return lock_path(locks, module, name)
 
 
 @contextmanager
 def _compile_locks(locks: str):
-    """While inside, every ``planners`` numba function compiles under an exclusive ``flock`` of its lock file.
+    """While inside, every ``planners`` numba function compiles under its lock in directory ``locks``.
 
-    numba compiles a helper when it types the first call to it and writes it to the
-    cache, then loads it from there in any later process; :meth:`Dispatcher.compile` is
-    where it does both, so the lock is held around it: a second process that needs the
-    function meanwhile waits, then finds it in the cache. Per function, not per signature,
-    so that two processes never write one cache index at once. A lock is released when its
-    file is closed, or when its holder dies. The ``planners`` modules must be imported
-    before (only those loaded are guarded).
+    They always compile under a lock (:mod:`planners.compile_lock`, in the directory of
+    their cache, :func:`tools.first_run.shared_locks`); inside, in ``locks`` instead (the
+    same directory in every first plan; the tests' own otherwise).
     """
-    from numba.core import sigutils
-    from numba.core.dispatcher import Dispatcher
+    import planners.compile_lock as cl
 
-    guarded = []
-    for modname, mod in list(sys.modules.items()):
-        if modname != "planners" and not modname.startswith("planners."):
-            continue
-        for obj in list(vars(mod).values()):
-            if isinstance(obj, Dispatcher) and obj.py_func.__module__ == modname and "compile" not in vars(obj):
-                obj.compile = _locked_compile(obj, _lock_path(locks, modname, obj.py_func.__qualname__), sigutils)
-                guarded.append(obj)
+    saved = cl.override
+    cl.override = locks
     try:
         yield
     finally:
-        for obj in guarded:
-            del obj.compile
-
-
-def _locked_compile(dispatcher, path: str, sigutils):
-    compile_ = dispatcher.compile  # the bound method
-
-    def compile(sig):
-        args, _ = sigutils.normalize_signature(sig)
-        if tuple(args) in dispatcher.overloads:  # compiled or loaded here already
-            return compile_(sig)
-        fd = os.open(path, os.O_CREAT | os.O_RDWR, 0o600)
-        try:
-            fcntl.flock(fd, fcntl.LOCK_EX)
-            return compile_(sig)  # loads the other process's work from the cache, or compiles and saves
-        finally:
-            os.close(fd)  # releases the lock
-
-    return compile
+        cl.override = saved
 
 
 def _locked_elsewhere(path: str) -> bool:

@@ -17,11 +17,9 @@ with the compiler as its child).
 from __future__ import annotations
 
 import contextlib
-import hashlib
 import os
 import signal
 import sys
-import tempfile
 import threading
 import warnings
 
@@ -155,30 +153,15 @@ def _budget(seconds: float):
 
 
 def shared_locks() -> str:
-    """The lock directory of every process compiling ``planners`` into this numba cache (made if missing).
+    """The lock directory of every process compiling ``planners`` into this numba cache (:func:`planners.compile_lock.lock_dir`).
 
-    One per user and cache directory, in the temporary directory: the background compiler
-    (:func:`start_compiler`) and the first plans that share its work
-    (:func:`tools.compile_note.prepare_plan_kernels`) hold their per-function locks there,
-    and the compiler its own (``compiler.lock``). A directory another user owns is not used
-    (a fresh one is made instead, shared with nobody).
+    The background compiler (:func:`start_compiler`) holds its own lock there too
+    (``compiler.lock``): one at a time.
     """
     import planners.search_kernel as k
+    from planners.compile_lock import _cache_path, lock_dir
 
-    try:
-        where = k._search_phi_star_node._cache._cache_path  # numba's cache directory of planners
-    except AttributeError:  # a numba whose cache internals differ
-        where = os.path.dirname(k.__file__)
-    uid = os.getuid() if hasattr(os, "getuid") else 0
-    path = os.path.join(tempfile.gettempdir(), f"uavplan-compile-{uid}-{hashlib.sha1(where.encode()).hexdigest()[:12]}")
-    try:
-        os.makedirs(path, mode=0o700, exist_ok=True)
-        st = os.stat(path)
-        if st.st_uid == uid and not st.st_mode & 0o077:
-            return path
-    except OSError:
-        pass
-    return tempfile.mkdtemp(prefix="uavplan-compile-")
+    return lock_dir(_cache_path(k._search_phi_star_node))
 
 
 def _compiler_lock(locks: str) -> str:

@@ -297,7 +297,8 @@ with note._compile_locks(locks):
     os.close(held)  # released: it compiles now
     t.join(120)
     out["compiled_after_release"] = starts == [True] and len(v._box_dist.signatures) == 1
-out["restored"] = "compile" not in vars(v._box_dist)
+import planners.compile_lock as cl
+out["restored"] = cl.override is None  # the functions' own lock directory again (they stay guarded)
 print(json.dumps(out))
 """
 
@@ -312,6 +313,53 @@ def test_a_locked_function_is_skipped_as_a_step_and_waited_for_as_a_callee(tmp_p
     assert json.loads(p.stdout.splitlines()[-1]) == {"locked_before": False, "held": True, "ran": ["other"], "guarded": True,
                                                      "compiled_after_release": True, "restored": True,
                                                      "child_fails": True}
+
+
+#: numba's compile of a planners function waits for another holder of its lock in the default
+#: lock directory (planners.compile_lock), in any process: no context, no first plan.
+DEFAULT_LOCK = """
+import fcntl, json, os, threading, time
+import numba
+from numba.core import event
+import planners.validate as v
+from planners.compile_lock import _cache_path, lock_dir, lock_path
+
+path = lock_path(lock_dir(_cache_path(v._box_dist)), "planners.validate", "_box_dist")
+held = os.open(path, os.O_CREAT | os.O_RDWR)  # another process compiling it (flock: per open file)
+fcntl.flock(held, fcntl.LOCK_EX)
+released, starts = [False], []
+
+
+class Watch(event.Listener):
+    def on_start(self, ev):
+        if ev.data["dispatcher"].py_func.__name__ == "_box_dist":
+            starts.append(released[0])
+
+    def on_end(self, ev):
+        pass
+
+
+event.register("numba:compile", Watch())
+numba.njit(lambda x: x + 1)(1)  # numba's first-compile set-up done: a compile now starts at once
+t = threading.Thread(target=v._box_dist, args=(0.5, 0.5, 1, 1))
+t.start()
+time.sleep(1.0)
+released[0] = True
+os.close(held)
+t.join(120)
+print(json.dumps({"waited": starts == [True], "compiled": len(v._box_dist.signatures)}))
+"""
+
+
+def test_every_process_compiles_a_planners_function_under_its_lock(tmp_path):
+    # A background compiler fills the cache while the user plans, runs a campaign or the
+    # tests: two processes compiling one function into one cache could give one
+    # signature's index entry the other's machine code. Here the lock is held by another
+    # open file, and numba starts compiling only once it is released.
+    env = {**os.environ, "PYTHONPATH": str(ROOT), "NUMBA_CACHE_DIR": str(tmp_path / "cache")}
+    p = subprocess.run([sys.executable, "-c", DEFAULT_LOCK], capture_output=True, text=True, env=env, timeout=300)
+    assert p.returncode == 0, p.stderr
+    assert json.loads(p.stdout.splitlines()[-1]) == {"waited": True, "compiled": 1}
 
 
 def test_a_child_only_with_a_cpu_to_spare(monkeypatch):
