@@ -245,6 +245,29 @@ def test_a_forked_child_keeps_off_the_terminal_and_out_of_the_parents_exit(tmp_p
     assert handlers.read_text() == "exit handler\n"  # the parent's, once
 
 
+#: Records in ``starts`` whether ``released[0]`` was set when numba started compiling
+#: planners.validate._box_dist; numba's first-compile set-up is done before, so a compile
+#: starts at once.
+WATCH_BOX_DIST = """
+from numba.core import event
+import numba
+released, starts = [False], []
+
+
+class Watch(event.Listener):
+    def on_start(self, ev):
+        if ev.data["dispatcher"].py_func.__name__ == "_box_dist":
+            starts.append(released[0])
+
+    def on_end(self, ev):
+        pass
+
+
+event.register("numba:compile", Watch())
+numba.njit(lambda x: x + 1)(1)
+"""
+
+
 LOCKS = """
 import json, os, sys, threading, time, types, fcntl
 import tools.compile_note as note
@@ -273,22 +296,7 @@ try:
 except ValueError:
     out["child_fails"] = True
 from numba.core import event
-released, starts = [False], []  # whether the lock was released when numba started compiling _box_dist
-
-
-class Watch(event.Listener):
-    def on_start(self, ev):
-        if ev.data["dispatcher"].py_func.__name__ == "_box_dist":
-            starts.append(released[0])
-
-    def on_end(self, ev):
-        pass
-
-
-event.register("numba:compile", Watch())
-import numba
-numba.njit(lambda x: x + 1)(1)  # numba's first-compile set-up done: a compile now starts at once
-with note._compile_locks(locks):
+""" + WATCH_BOX_DIST + """with note._compile_locks(locks):
     out["guarded"] = "compile" in vars(v._box_dist)
     t = threading.Thread(target=v._box_dist, args=(0.5, 0.5, 1, 1))
     t.start()
@@ -327,21 +335,7 @@ from planners.compile_lock import _cache_path, lock_dir, lock_path
 path = lock_path(lock_dir(_cache_path(v._box_dist)), "planners.validate", "_box_dist")
 held = os.open(path, os.O_CREAT | os.O_RDWR)  # another process compiling it (flock: per open file)
 fcntl.flock(held, fcntl.LOCK_EX)
-released, starts = [False], []
-
-
-class Watch(event.Listener):
-    def on_start(self, ev):
-        if ev.data["dispatcher"].py_func.__name__ == "_box_dist":
-            starts.append(released[0])
-
-    def on_end(self, ev):
-        pass
-
-
-event.register("numba:compile", Watch())
-numba.njit(lambda x: x + 1)(1)  # numba's first-compile set-up done: a compile now starts at once
-t = threading.Thread(target=v._box_dist, args=(0.5, 0.5, 1, 1))
+""" + WATCH_BOX_DIST + """t = threading.Thread(target=v._box_dist, args=(0.5, 0.5, 1, 1))
 t.start()
 time.sleep(1.0)
 released[0] = True
