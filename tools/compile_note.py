@@ -17,7 +17,7 @@ takes the steps from the front of that list; this process, once the search is co
 from the end. Neither compiles what the other is compiling: while a process compiles a
 kernel or helper of ``planners`` it holds an exclusive ``flock`` on that function's lock
 file in a directory shared by every process compiling into this cache
-(:func:`tools.first_run.shared_locks`, :func:`_compile_locks`); the other skips a step whose
+(:func:`shared_locks`, :func:`_compile_locks`); the other skips a step whose
 kernel is locked, and waits for a helper it needs, then loads it from the cache. numba
 writes each cache file to a temporary name and renames it into place, so a reader sees a
 whole file or none; a lock is released when its holder ends, however it ends, so were the
@@ -264,6 +264,18 @@ def _child(locks: str) -> None:
         _take_steps(steps, locks)
 
 
+def shared_locks() -> str:
+    """The lock directory of every process compiling ``planners`` into this numba cache (:func:`planners.compile_lock.lock_dir`).
+
+    The background compiler (:func:`tools.first_run.start_compiler`) holds its own lock there too
+    (``compiler.lock``): one at a time.
+    """
+    import planners.search_kernel as k
+    from planners.compile_lock import _cache_path, lock_dir
+
+    return lock_dir(_cache_path(k._search_phi_star_node))
+
+
 def _lock_path(locks: str, module: str, name: str) -> str:
     from planners.compile_lock import lock_path
 
@@ -275,7 +287,7 @@ def _compile_locks(locks: str):
     """While inside, every ``planners`` numba function compiles under its lock in directory ``locks``.
 
     They always compile under a lock (:mod:`planners.compile_lock`, in the directory of
-    their cache, :func:`tools.first_run.shared_locks`); inside, in ``locks`` instead (the
+    their cache, :func:`shared_locks`); inside, in ``locks`` instead (the
     same directory in every first plan; the tests' own otherwise).
     """
     import planners.compile_lock as cl
@@ -377,7 +389,7 @@ def prepare_plan_kernels(stream=None, meanwhile=None, algorithm: str = "phi_star
     leaves uncompiled, this process compiles, as without it. ``meanwhile`` (a callable, or
     None) is other work of the command's that this process does meanwhile, on a first
     run with a child only (first, while the child starts). ``locks``: the lock directory
-    (default :func:`tools.first_run.shared_locks`, shared with a background compiler
+    (default :func:`shared_locks`, shared with a background compiler
     that may be running); ``child=False``: no child of its own, the background compiler
     shares the work (:func:`tools.first_run.first_plan`, no note: it printed its own).
     """
@@ -399,8 +411,6 @@ def prepare_plan_kernels(stream=None, meanwhile=None, algorithm: str = "phi_star
         return False
     steps = _plan_steps()  # imports every planners module a plan compiles, for _compile_locks
     if locks is None:
-        from .first_run import shared_locks
-
         locks = shared_locks()
     started = _start_child(locks) if child else None
     if child and started is None:

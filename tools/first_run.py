@@ -24,6 +24,7 @@ import threading
 import warnings
 
 from . import compile_note as _note
+from .compile_note import shared_locks
 
 __all__ = ["interpreted", "first_plan", "start_compiler", "compiler_running", "shared_locks", "BUDGET_S", "MODE_VARIABLE"]
 
@@ -150,18 +151,6 @@ def _budget(seconds: float):
     finally:
         signal.setitimer(signal.ITIMER_REAL, 0.0)
         signal.signal(signal.SIGALRM, previous)
-
-
-def shared_locks() -> str:
-    """The lock directory of every process compiling ``planners`` into this numba cache (:func:`planners.compile_lock.lock_dir`).
-
-    The background compiler (:func:`start_compiler`) holds its own lock there too
-    (``compiler.lock``): one at a time.
-    """
-    import planners.search_kernel as k
-    from planners.compile_lock import _cache_path, lock_dir
-
-    return lock_dir(_cache_path(k._search_phi_star_node))
 
 
 def _compiler_lock(locks: str) -> str:
