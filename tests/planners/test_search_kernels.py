@@ -121,8 +121,7 @@ def test_searches_compiled_by_different_processes_load_together(tmp_path):
     # A* by the next reached the cache under the same names, and a process that loaded both
     # ran A* with Phi*'s environment (it failed with "NRT_adapt_ndarray_to_python: 'descr'
     # is NULL" where their constants differed; a wrong dtype could have been read silently).
-    # Compiled apart, loaded together: distinct names, and the plans of a process that
-    # compiled both itself.
+    # Compiled apart, loaded together: distinct names, and the plans of this process.
     import json
     import os
     import subprocess
@@ -132,10 +131,9 @@ def test_searches_compiled_by_different_processes_load_together(tmp_path):
 
     env = {**os.environ, "PYTHONPATH": str(ROOT), "NUMBA_CACHE_DIR": str(tmp_path / "cache")}
 
-    def run(*algorithms, cache=True):
-        e = env if cache else {**env, "NUMBA_CACHE_DIR": str(tmp_path / "other")}
+    def run(*algorithms):
         out = subprocess.run([sys.executable, "-c", NAMES_OF_LOADED, *algorithms], capture_output=True, text=True,
-                             check=True, env=e, timeout=600).stdout
+                             check=True, env=env, timeout=600).stdout
         return json.loads(out.splitlines()[-1])
 
     run("phi_star")
@@ -143,6 +141,7 @@ def test_searches_compiled_by_different_processes_load_together(tmp_path):
     loaded = run("phi_star", "a_star")
     assert loaded["phi_star"][0] != loaded["a_star"][0]  # symbols
     assert loaded["phi_star"][1] != loaded["a_star"][1]  # environments
-    both = run("phi_star", "a_star", cache=False)  # one process compiles both: numbered apart anyway
-    assert [v[2:] for v in loaded.values()] == [v[2:] for v in both.values()]
-    assert all(v[2] for v in loaded.values())
+    env30 = Environment.random(30, 3, keep_clear=((2, 2), (27, 27)))  # the plans of this process, as NAMES_OF_LOADED's
+    for algorithm, v in loaded.items():
+        r = plan(env30, (2, 2), (27, 27), algorithm=algorithm, trace=True)
+        assert v[2:] == [r.found, r.path.tolist(), r.cost.hex()] and r.found
