@@ -232,9 +232,11 @@ def first_plan(compute, finish, *, algorithm: str = "phi_star", risk: str = "nod
         return finish(compute(False))
     locks = shared_locks()
     compiler = start_compiler(locks, algorithm, risk)
-    print("uavplan: first run after an install or a change: this plan runs the kernels' Python code (the same results, "
-          "slower) while numba compiles them for the next runs, in the background (about 15 s of CPU) ...",
-          file=stream, flush=True)
+    behind = ("numba compiles them for the next runs, in the background (about 15 s of CPU)"
+              if compiler is not None or compiler_running(locks) else
+              "numba's compiler could not be started (the next plan tries again)")
+    print(f"uavplan: first run after an install or a change: this plan runs the kernels' Python code (the same "
+          f"results, slower) while {behind} ...", file=stream, flush=True)
     from planners.errors import PlanningError
 
     why = None
