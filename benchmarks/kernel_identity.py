@@ -8,7 +8,10 @@ the revision's kernels (its ``planners``, extracted once to a directory under th
 directory as the package ``planners_ref``, compiled there the first time) are called on the same
 inputs and their outputs compared with this tree's: arrays by dtype, shape and bytes, floats by
 their bits. A judge kernel given more rasters here than the revision's takes is given the
-revision's leading ones and the tolerance (new per-environment arrays go before the tolerance).
+revision's leading ones and the tolerance (new per-environment arrays go before the tolerance); a
+kernel that returns more than the revision's (the judge kernel's clearances of a shared run of
+pieces) is compared on the revision's results, its leading ones. A judge call that takes another
+curve's results for shared pieces is checked against the revision judging the curve alone.
 
 Then both trees' kernels are timed on the captured inputs, interleaved in this process (rounds
 alternate between them; CPU seconds, median of the rounds), µs per call and the ratio; the load.
@@ -119,7 +122,11 @@ def main(argv=None) -> int:
     bad = 0
     for _, name in KERNELS:
         f = _adapt(ref[name], name)
-        diff = [i for i, (a, r) in enumerate(calls[name]) if not same(f(*a), r)]
+        diff = []
+        for i, (a, r) in enumerate(calls[name]):
+            got = f(*a)
+            if not same(got, r[:len(got)] if isinstance(r, tuple) and isinstance(got, tuple) else r):
+                diff.append(i)
         print(f"{name}: {len(calls[name])} calls, {len(diff)} with a different result"
               + (f" (first: call {diff[0]})" if diff else ""))
         bad += len(diff)

@@ -286,6 +286,8 @@ class _Built(NamedTuple):
 
 
 _NO_FRACTIONS = readonly(np.zeros(0, dtype=np.float64))
+#: No pieces' samples (an empty int64 array, read-only), as :func:`_sample_kernel` takes none to copy.
+_NO_PIECES = readonly(np.zeros(0, dtype=np.int64))
 
 
 def _construct(path: np.ndarray, F: np.ndarray, counts: np.ndarray, fractions: tuple | None = None) -> _Built:
@@ -571,7 +573,8 @@ class Trajectory(ValueEq):
     def _sampled(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         cached = self._samples  # type: ignore[attr-defined]
         if cached is None:
-            self._adopt_samples(*_sample_kernel(self._ctrl, self._deg, self._power))  # type: ignore[attr-defined]
+            fl, idx = _sample_kernel(self._ctrl, self._deg, self._power, 0, 0, 0, _NO_FRACTIONS, _NO_PIECES)[:2]  # type: ignore[attr-defined]
+            self._adopt_samples(fl, idx)
             cached = self._samples  # type: ignore[attr-defined]
         return cached
 
@@ -661,34 +664,60 @@ def _arc_lengths(power: np.ndarray, deg: np.ndarray) -> np.ndarray:
 
 
 @numba.njit(cache=True, no_cfunc_wrapper=True)
-def _sample_kernel(ctrl: np.ndarray, deg: np.ndarray, power: np.ndarray):
+def _sample_kernel(ctrl: np.ndarray, deg: np.ndarray, power: np.ndarray, lo: int, hi: int, dlo: int,
+                   dfl: np.ndarray, didx: np.ndarray):
     """Arc lengths of the ``n`` pieces and the ``m`` samples of the module docstring:
-    ``(floats, piece)``, ``floats`` packing the lengths, the points (m×2) and their ``t``."""
+    ``(floats, piece, k0, k1, kd)``, ``floats`` packing the lengths, the points (m×2) and their ``t``.
+
+    Pieces ``[lo, hi)`` (none if the range is empty; never piece 0) are pieces ``[dlo, dlo + hi - lo)``
+    of another curve, ``(dfl, didx)`` this kernel's output for it: their lengths and samples are
+    copied, not computed — a piece's length and samples are its own, so the values are the same.
+    ``[k0, k1)`` are their samples here, from the other curve's sample ``kd`` on.
+    """
     n = ctrl.shape[0]
+    dn = dfl.shape[0] - 3 * didx.shape[0]  # the other curve's pieces
     steps = np.empty(n, dtype=np.int64)
     m = 1
     out = np.empty(n)
+    k0 = k1 = 1
     for i in range(n):
-        out[i] = _arc_length(power, deg, i)
+        out[i] = dfl[dlo + i - lo] if lo <= i < hi else _arc_length(power, deg, i)
         steps[i] = max(2, int(np.ceil(out[i] / SAMPLE_SPACING - _CEIL_SLACK)))
         m += steps[i]
+        if i < lo:
+            k0 += steps[i]
+        if i < hi:
+            k1 += steps[i]
+    kd = 1
+    if lo < hi:
+        while didx[kd] < dlo:
+            kd += 1
+    else:
+        k1 = k0
     fl = np.empty(n + 3 * m)
     for i in range(n):
         fl[i] = out[i]
     idx = np.empty(m, dtype=np.int64)
-    p, tt = n, n + 2 * m  # point k at fl[p + 2k], its t at fl[tt + k]
+    p, tt = n, n + 2 * m  # point k at fl[p + 2k], its t at fl[tt + k]; the other curve's likewise
+    dm = didx.shape[0]
+    dp, dt = dn + 2 * (kd - k0), dn + 2 * dm + kd - k0  # sample k here is the other's k + kd - k0
     idx[0] = 0
     fl[tt] = 0.0
     fl[p], fl[p + 1] = _point(ctrl, deg, np.int64(0), 0.0)
     k = 1
     for i in range(n):
+        shared = lo <= i < hi
         for j in range(1, steps[i] + 1):
             idx[k] = i
-            u = j / steps[i]
-            fl[tt + k] = u
-            fl[p + 2 * k], fl[p + 2 * k + 1] = _point(ctrl, deg, i, u)
+            if shared:
+                fl[tt + k] = dfl[dt + k]
+                fl[p + 2 * k], fl[p + 2 * k + 1] = dfl[dp + 2 * k], dfl[dp + 2 * k + 1]
+            else:
+                u = j / steps[i]
+                fl[tt + k] = u
+                fl[p + 2 * k], fl[p + 2 * k + 1] = _point(ctrl, deg, i, u)
             k += 1
-    return fl, idx
+    return fl, idx, k0, k1, kd
 
 
 @numba.njit(cache=True, no_cfunc_wrapper=True)

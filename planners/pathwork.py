@@ -26,7 +26,7 @@ import numpy as np
 from .arrays import readonly
 from .bezier import _HALF, _NO_FRACTIONS, _QUARTERS, Trajectory, _Built, _construct, as_path, flat_plain_fractions
 from .metrics import ShapeMetrics, _shape_metrics, shape_metrics
-from .validate import ExactValidator, Verdict, judge, rounding_verdicts
+from .validate import ExactValidator, Verdict, _judge, judge, rounding_verdicts
 
 if TYPE_CHECKING:  # pragma: no cover
     from .grid import Environment
@@ -41,9 +41,14 @@ _COUNT_ROWS = {1: readonly(np.ones(_ROW, dtype=np.int64)), 2: readonly(np.full(_
 
 
 class _Curve:
-    """What one distinct curve of a path has computed so far."""
+    """What one distinct curve of a path has computed so far.
 
-    __slots__ = ("built", "samples", "lengths", "rounding", "exact", "metrics")
+    ``shares``: for a fixed approach's curve, ``(partner, lo, hi)`` when its pieces ``[lo, hi)`` are
+    pieces of the fixed approach ``partner``'s curve (:data:`_PARTNERS`); ``judged``: what its judge
+    kernel call gave (:func:`planners.validate._judge`), for the partner to take.
+    """
+
+    __slots__ = ("built", "samples", "lengths", "rounding", "exact", "metrics", "shares", "judged")
 
     def __init__(self, built: _Built) -> None:
         self.built = built
@@ -51,6 +56,13 @@ class _Curve:
         self.rounding: tuple[Verdict, Verdict] | None = None
         self.exact: tuple[Verdict, Verdict] | None = None
         self.metrics: ShapeMetrics | None = None
+        self.shares: tuple[str, int, int] | None = None
+        self.judged: tuple | None = None
+
+
+#: The fixed approaches whose curves differ on the first and the last segment only (no inserted
+#: points there, or the same as on the others): all their other pieces are the same, bit for bit.
+_PARTNERS = {"bezier1": "bezier3", "bezier3": "bezier1", "bezier2": "bezier4", "bezier4": "bezier2"}
 
 
 class PathWork:
@@ -131,6 +143,7 @@ class PathWork:
             k = f.size
             ends = approach in ("bezier1", "bezier2")  # no points on the first and the last segment
             nseg = len(self.path) - 1
+            shared = 0
             if 1 < nseg == len(self._segs) and nseg <= _ROW:  # no zero-length segment (a search's path): slices
                 w = nseg - 2 if ends else nseg
                 F = _FRACTION_ROWS[k][:k * w].copy()
@@ -140,10 +153,17 @@ class PathWork:
                     fractions = (_NO_FRACTIONS, *(f,) * w, _NO_FRACTIONS)
                 else:
                     fractions = (f,) * nseg
+                # the pieces from the first inserted point of segment 1 to the last of segment nseg-2,
+                # which the partner has too: after the corner piece at P1 (and, with points on the
+                # first segment, its k linear pieces), k*nseg - 2k - 1 of them
+                shared = k * nseg - 2 * k - 1
             else:  # zero-length segments, a lone segment or a very long path: the rule itself (fresh arrays)
                 F, C = flat_plain_fractions(approach, self.segments, max(nseg, 0))
                 fractions = None  # the construction's views of F
             built = self._named[approach] = self._new_curve(F, C, fractions)
+            if shared > 0:
+                lo = 1 if ends else k + 1
+                self._of_pieces[id(built.pieces)].shares = (_PARTNERS[approach], lo, lo + shared)
         return built
 
     def is_path(self, path: object) -> bool:
@@ -162,9 +182,16 @@ class PathWork:
         return curve
 
     def _judged(self, curve: _Curve, traj: Trajectory) -> _Curve:
-        """``curve`` with its samples and all four verdicts (one kernel call the first time)."""
+        """``curve`` with its samples and all four verdicts (one kernel call the first time, which
+        takes the results for the pieces it shares with a partner judged before)."""
         if curve.rounding is None:
-            curve.rounding, curve.exact = judge(self.exact, traj)
+            if curve.shares is None:
+                curve.rounding, curve.exact = judge(self.exact, traj)
+            else:
+                partner, lo, hi = curve.shares
+                other = self._named.get(partner)
+                judged = None if other is None else self._of_pieces[id(other.pieces)].judged
+                curve.rounding, curve.exact, curve.judged = _judge(self.exact, traj, lo, hi, judged)
             curve.samples, curve.lengths = traj._samples, traj._lengths  # type: ignore[attr-defined]
         return curve
 

@@ -224,8 +224,8 @@ def warm_steps() -> list[tuple[str, str, Any]]:
     (:func:`planners.validate._judge_kernel`: sampling, both validators' classes, contacts
     and clearance) compiles last, once its parts are cached.
     """
-    from .bezier import _sample_kernel
-    from .validate import CONTACT_TOLERANCE, _clearance_kernel, _contact_kernel, _sample_classes
+    from .bezier import _NO_FRACTIONS, _NO_PIECES, _sample_kernel
+    from .validate import _NO_JUDGED, CONTACT_TOLERANCE, _clearance_of, _contact_kernel, _sample_classes
 
     env, path, work = _warm_work()
 
@@ -237,15 +237,17 @@ def warm_steps() -> list[tuple[str, str, Any]]:
 
     def classes() -> Any:
         t = traj()
-        fl, idx = _sample_kernel(t._ctrl, t._deg, t._power)  # type: ignore[attr-defined]
-        return _sample_classes(fl, t._ctrl.shape[0], idx.shape[0], env.classes)  # type: ignore[attr-defined]
+        fl, idx, k0, k1, kd = _sample_kernel(t._ctrl, t._deg, t._power, 0, 0, 0,  # type: ignore[attr-defined]
+                                             _NO_FRACTIONS, _NO_PIECES)
+        return _sample_classes(fl, t._ctrl.shape[0], idx.shape[0], env.classes,  # type: ignore[attr-defined]
+                               k0, k1, _NO_JUDGED[3], kd)
 
     return [
         ("planners.bezier", "_construct_kernel", traj),
         ("planners.metrics", "_metrics_kernel", lambda: work.metrics(traj())),
-        ("planners.validate", "_clearance_kernel", lambda: _clearance_kernel(traj()._power, forb(True))),
+        ("planners.validate", "_clearance_of", lambda: _clearance_of(traj()._power, forb(True), 0, 1, np.inf)),
         ("planners.validate", "_contact_kernel",
-         lambda: _contact_kernel(traj()._power, forb(True), forb(False), CONTACT_TOLERANCE)),
+         lambda: _contact_kernel(traj()._power, forb(True), forb(False), 0, 0, CONTACT_TOLERANCE)),
         ("planners.bezier", "_sample_kernel", lambda: traj().sample()),
         ("planners.validate", "_sample_classes", classes),
         ("planners.validate", "_judge_kernel", lambda: work.rounding(traj())),

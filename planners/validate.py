@@ -295,10 +295,11 @@ def _column_rows(ax, ay, bx, by, cx, cy, s0, s1, col, pad, h):
 
 
 @numba.njit(cache=True, no_cfunc_wrapper=True)
-def _contact_kernel(power: np.ndarray, forb: np.ndarray, sub: np.ndarray, eps: float):
-    """Raw (piece, t_start, t_end) contact intervals of all pieces with the forbidden region
-    ``forb`` and, in the same pass, with ``sub`` ⊆ ``forb`` (each in the order a pass over
-    that raster alone would find them): ``(raw, raw_sub)``."""
+def _contact_kernel(power: np.ndarray, forb: np.ndarray, sub: np.ndarray, lo: int, hi: int, eps: float):
+    """Raw (piece, t_start, t_end) contact intervals of the pieces outside ``[lo, hi)`` (all of them
+    for an empty range) with the forbidden region ``forb`` and, in the same pass, with ``sub`` ⊆
+    ``forb`` (each in the order a pass over that raster alone would find them): ``(raw, raw_sub)``.
+    A piece's intervals are its own: the judge kernel copies those of pieces another curve shares."""
     h, w = forb.shape
     buf = np.empty((16, 3))
     bsub = np.empty((16, 3))
@@ -309,6 +310,8 @@ def _contact_kernel(power: np.ndarray, forb: np.ndarray, sub: np.ndarray, eps: f
     out_hi = (-0.5 + eps, np.inf, -0.5 + eps, np.inf)
     splits = np.empty(4)
     for p in range(power.shape[0]):
+        if lo <= p < hi:
+            continue
         ax, ay = power[p, 0, 0], power[p, 0, 1]
         bx, by = power[p, 1, 0], power[p, 1, 1]
         cx, cy = power[p, 2, 0], power[p, 2, 1]
@@ -422,10 +425,12 @@ def _true_classes(pts: np.ndarray, classes: np.ndarray) -> np.ndarray:
 
 
 @numba.njit(cache=True, no_cfunc_wrapper=True)
-def _sample_classes(fl: np.ndarray, p: int, m: int, classes: np.ndarray):
+def _sample_classes(fl: np.ndarray, p: int, m: int, classes: np.ndarray, k0: int, k1: int, dcls: np.ndarray,
+                    kd: int):
     """Both validators' classes of the ``m`` points at ``fl[p + 2k], fl[p + 2k + 1]``: rows rounding
     with, without the safety feature, exact (true classes) with, without; and the number of
-    points the rounding validator fails with and without it.
+    points the rounding validator fails with and without it. Points ``[k0, k1)`` (none for an
+    empty range) are another curve's from its point ``kd`` on, ``dcls`` its classes: copied.
 
     A point strictly inside one cell's square (the common case) lies in that square alone
     and rounds to it, so both validators judge it by that cell: one look-up. Points on a
@@ -434,14 +439,18 @@ def _sample_classes(fl: np.ndarray, p: int, m: int, classes: np.ndarray):
     out = np.empty((4, m), dtype=np.uint8)
     bad_with = bad_without = 0
     for k in range(m):
-        px, py = fl[p + 2 * k], fl[p + 2 * k + 1]
-        fx, fy = np.floor(px + 0.5), np.floor(py + 0.5)
-        if fx - 0.5 < px < fx + 0.5 and fy - 0.5 < py < fy + 0.5:
-            a, b = _cell_pair(int(fx), int(fy), classes)
-            c, d = a, b
+        if k0 <= k < k1:
+            j = k + kd - k0
+            a, b, c, d = dcls[0, j], dcls[1, j], dcls[2, j], dcls[3, j]
         else:
-            a, b = _cell_pair(int(np.rint(px)), int(np.rint(py)), classes)
-            c, d = _true_class(px, py, classes)
+            px, py = fl[p + 2 * k], fl[p + 2 * k + 1]
+            fx, fy = np.floor(px + 0.5), np.floor(py + 0.5)
+            if fx - 0.5 < px < fx + 0.5 and fy - 0.5 < py < fy + 0.5:
+                a, b = _cell_pair(int(fx), int(fy), classes)
+                c, d = a, b
+            else:
+                a, b = _cell_pair(int(np.rint(px)), int(np.rint(py)), classes)
+                c, d = _true_class(px, py, classes)
         out[0, k], out[1, k], out[2, k], out[3, k] = a, b, c, d
         bad_with += a != OK
         bad_without += b != OK
@@ -449,22 +458,61 @@ def _sample_classes(fl: np.ndarray, p: int, m: int, classes: np.ndarray):
 
 
 @numba.njit(cache=True, no_cfunc_wrapper=True)
+def _splice(iv: np.ndarray, dex: np.ndarray, start: int, count: int, lo: int, hi: int, dlo: int) -> np.ndarray:
+    """Merged intervals ``iv`` of the pieces outside ``[lo, hi)`` with, in piece order, those of
+    pieces ``[dlo, dlo + hi - lo)`` among the ``count`` rows of another curve's at ``dex[start:]``
+    (its judge kernel's ``floats``), renumbered as pieces ``[lo, hi)``."""
+    out = np.empty((iv.shape[0] + count, 3))
+    r = 0
+    for q in range(iv.shape[0]):
+        if iv[q, 0] < lo:
+            out[r, 0], out[r, 1], out[r, 2] = iv[q, 0], iv[q, 1], iv[q, 2]
+            r += 1
+    for q in range(count):
+        e = start + 3 * q
+        if dlo <= dex[e] < dlo + hi - lo:
+            out[r, 0], out[r, 1], out[r, 2] = dex[e] + (lo - dlo), dex[e + 1], dex[e + 2]
+            r += 1
+    for q in range(iv.shape[0]):
+        if iv[q, 0] >= hi:
+            out[r, 0], out[r, 1], out[r, 2] = iv[q, 0], iv[q, 1], iv[q, 2]
+            r += 1
+    return out[:r]
+
+
+@numba.njit(cache=True, no_cfunc_wrapper=True)
 def _judge_kernel(ctrl: np.ndarray, deg: np.ndarray, power: np.ndarray, classes: np.ndarray, forb: np.ndarray,
-                  sub: np.ndarray, eps: float):
+                  sub: np.ndarray, lo: int, hi: int, dlo: int, dfl: np.ndarray, didx: np.ndarray, dcls: np.ndarray,
+                  dex: np.ndarray, dcs: int, dcn: int, dclear_s: float, dclear_n: float, eps: float):
     """A curve's samples and all four verdicts' arrays in one call: the rounding and the exact
     validator, each with the safety feature (forbidden ``forb``) and without (``sub``).
 
     Returns ``(samples, piece, classes, floats, bad_with, bad_without, c_with, c_without,
-    clear_with, clear_without)``: ``samples`` and ``piece`` as :func:`planners.bezier._sample_kernel`
-    gives them; ``classes`` the four rows of :func:`_sample_classes` (rounding with, without,
-    exact with, without); ``bad_*`` the points the rounding validator fails; ``floats``
-    packing the merged contact intervals (c_with×3, then c_without×3) and their middle
-    points (c_with×2, c_without×2); a clearance is 0.0 when in contact.
+    clear_with, clear_without, run_with, run_without)``: ``samples`` and ``piece`` as
+    :func:`planners.bezier._sample_kernel` gives them; ``classes`` the four rows of
+    :func:`_sample_classes` (rounding with, without, exact with, without); ``bad_*`` the points
+    the rounding validator fails; ``floats`` packing the merged contact intervals (c_with×3,
+    then c_without×3) and their middle points (c_with×2, c_without×2); a clearance is 0.0 when
+    in contact; ``run_*`` the clearance of pieces ``[lo, hi)`` alone (nan if not measured).
+
+    Pieces ``[lo, hi)`` may be another curve's ``[dlo, dlo + hi - lo)`` (``dlo`` -1: none),
+    judged before by this kernel (its samples ``dfl``, pieces ``didx``, classes ``dcls``,
+    floats ``dex`` with ``dcs``, ``dcn`` contacts, runs ``dclear_*``): their samples, classes
+    and contacts are copied and their run's clearance reused (measured here if it was not),
+    each a piece's own, so the results are those of judging this curve alone. Without one,
+    the clearance is measured on the run first and on the other pieces after it (the same
+    minimum, :func:`_clearance_of`), for a curve that will share the run to take.
     """
-    fl, idx = _sample_kernel(ctrl, deg, power)
-    cls, bad_with, bad_without = _sample_classes(fl, ctrl.shape[0], idx.shape[0], classes)
-    raw_s, raw_n = _contact_kernel(power, forb, sub, eps)
+    n = ctrl.shape[0]
+    zero = np.int64(0)  # not the literal 0, which would compile second versions of the callees
+    c_lo, c_hi = (lo, hi) if dlo >= 0 else (zero, zero)  # the pieces copied
+    fl, idx, k0, k1, kd = _sample_kernel(ctrl, deg, power, c_lo, c_hi, dlo, dfl, didx)
+    cls, bad_with, bad_without = _sample_classes(fl, n, idx.shape[0], classes, k0, k1, dcls, kd)
+    raw_s, raw_n = _contact_kernel(power, forb, sub, c_lo, c_hi, eps)
     iv_s, iv_n = _merge(raw_s), _merge(raw_n)
+    if c_lo < c_hi:
+        iv_s = _splice(iv_s, dex, zero, dcs, lo, hi, dlo)
+        iv_n = _splice(iv_n, dex, 3 * dcs, dcn, lo, hi, dlo)
     cs, cn = iv_s.shape[0], iv_n.shape[0]
     out = np.empty(5 * (cs + cn))
     for r in range(cs + cn):
@@ -472,9 +520,17 @@ def _judge_kernel(ctrl: np.ndarray, deg: np.ndarray, power: np.ndarray, classes:
         out[3 * r], out[3 * r + 1], out[3 * r + 2] = iv[q, 0], iv[q, 1], iv[q, 2]
         k = 3 * (cs + cn) + 2 * r
         out[k], out[k + 1] = _point(ctrl, deg, int(iv[q, 0]), 0.5 * (iv[q, 1] + iv[q, 2]))
-    clear_s = _clearance_kernel(power, forb) if cs == 0 else 0.0
-    clear_n = _clearance_kernel(power, sub) if cn == 0 else 0.0
-    return fl, idx, cls, out, bad_with, bad_without, cs, cn, clear_s, clear_n
+    run_s, run_n = (dclear_s, dclear_n) if dlo >= 0 else (np.nan, np.nan)
+    clear_s = clear_n = 0.0
+    if cs == 0:
+        if run_s != run_s:
+            run_s = _clearance_of(power, forb, lo, hi, np.inf)
+        clear_s = _clearance_of(power, forb, hi, n, _clearance_of(power, forb, zero, lo, run_s))
+    if cn == 0:
+        if run_n != run_n:
+            run_n = _clearance_of(power, sub, lo, hi, np.inf)
+        clear_n = _clearance_of(power, sub, hi, n, _clearance_of(power, sub, zero, lo, run_n))
+    return fl, idx, cls, out, bad_with, bad_without, cs, cn, clear_s, clear_n, run_s, run_n
 
 
 @numba.njit(cache=True, no_cfunc_wrapper=True)
@@ -614,14 +670,31 @@ def _part_square_dist(ax, ay, bx, by, cx, cy, s0, s1, col, row, roots) -> float:
 @numba.njit(cache=True, no_cfunc_wrapper=True)
 def _clearance_kernel(power: np.ndarray, forb: np.ndarray) -> float:
     """Exact minimum distance from all pieces to the forbidden squares and the map's outside."""
+    return _clearance_of(power, forb, np.int64(0), power.shape[0], np.inf)
+
+
+@numba.njit(cache=True, no_cfunc_wrapper=True)
+def _clearance_of(power: np.ndarray, forb: np.ndarray, lo: int, hi: int, best: float) -> float:
+    """:func:`_clearance_kernel` of the pieces ``[lo, hi)``, or ``best`` if less (0.0 if not positive).
+
+    The clearance is the least of values each of which is one monotone part's own (its
+    distance to a square or to the outside); the pruning only skips values above the least
+    so far, so ``best`` (an upper bound found on other pieces) changes the work, not the
+    minimum: ``_clearance_of(.., b, c, _clearance_of(.., a, b, inf))`` is ``_clearance_of(.., a,
+    c, inf)`` for ``a ≤ b ≤ c`` — so the judge kernel can take a run of pieces another curve shares
+    (and has measured) first, and the rest after it.
+    """
+    if best <= 0.0:
+        return 0.0
+    if hi <= lo:
+        return best
     h, w = forb.shape
     roots = np.empty(3)
     splits = np.empty(4)
-    parts = np.empty((power.shape[0] * 3, 3))
+    parts = np.empty(((hi - lo) * 3, 3))
     quarter = np.empty((5, 2))
     npart = 0
-    best = np.inf
-    for p in range(power.shape[0]):
+    for p in range(lo, hi):
         ax, ay = power[p, 0, 0], power[p, 0, 1]
         bx, by = power[p, 1, 0], power[p, 1, 1]
         cx, cy = power[p, 2, 0], power[p, 2, 1]
@@ -791,7 +864,7 @@ class ExactValidator:
 
     def contact_intervals(self, traj: Trajectory, *, safety: bool = True) -> np.ndarray:
         """c×3 ``(piece, t_start, t_end)`` where the curve meets the closed forbidden region."""
-        raw = _contact_kernel(traj.coefficients, self.forbidden(safety=True), self.forbidden(safety=False),
+        raw = _contact_kernel(traj.coefficients, self.forbidden(safety=True), self.forbidden(safety=False), 0, 0,
                               CONTACT_TOLERANCE)
         return _merge(raw[0 if safety else 1])
 
@@ -834,20 +907,40 @@ def judge(ev: ExactValidator, traj: Trajectory) -> tuple[tuple[Verdict, Verdict]
     """Both rounding verdicts and both exact verdicts of ``traj`` in ``ev``'s environment, each pair
     (with, without the safety feature), from one kernel call (:func:`_judge_kernel`), which also
     samples the trajectory (kept by it, unless it was sampled before: the same values)."""
+    return _judge(ev, traj)[:2]
+
+
+#: What :func:`_judge` hands the judge kernel for "no other curve's pieces": empty arrays of the
+#: types a judged curve's are (read-only), so that both calls run the same compiled code.
+_NO_JUDGED = (-1, _EMPTY2.reshape(-1), np.zeros(0, dtype=np.int64), np.zeros((4, 0), dtype=np.uint8),
+              _EMPTY2.reshape(-1), 0, 0, _NAN, _NAN)
+for _a in _NO_JUDGED[1:5]:
+    _a.setflags(write=False)
+
+
+def _judge(ev: ExactValidator, traj: Trajectory, lo: int = 0, hi: int = 0, judged: tuple | None = None
+           ) -> tuple[tuple[Verdict, Verdict], tuple[Verdict, Verdict], tuple]:
+    """:func:`judge` of ``traj`` and what its kernel call gave, ``(lo, samples, pieces, classes, floats,
+    c_with, c_without, run_with, run_without)``: pieces ``[lo, hi)`` are those of another curve's
+    ``judged`` (such a tuple, its ``lo`` where they start there), whose results for them are
+    taken (:func:`_judge_kernel`); without it, the clearance of ``[lo, hi)`` is measured apart,
+    for a curve that shares them to take."""
     rasters = ev._rasters
     if rasters is None:
         rasters = ev._rasters = (ev.env.classes, ev.forbidden(safety=True), ev.forbidden(safety=False))
-    fl, idx, cls, ex, bad_with, bad_without, cs, cn, clear_s, clear_n = _judge_kernel(
-        traj._ctrl, traj._deg, traj._power, *rasters, CONTACT_TOLERANCE)  # type: ignore[attr-defined]
+    fl, idx, cls, ex, bad_with, bad_without, cs, cn, clear_s, clear_n, run_s, run_n = _judge_kernel(
+        traj._ctrl, traj._deg, traj._power, *rasters, lo, hi,  # type: ignore[attr-defined]
+        *(judged if judged is not None else _NO_JUDGED), CONTACT_TOLERANCE)
+    for a in (fl, idx, cls, ex):  # what a curve sharing pieces with this one takes: read-only, as _NO_JUDGED
+        a.setflags(write=False)
     pts = traj._adopt_samples(fl, idx)
-    cls.setflags(write=False)
+    kept = (lo, fl, idx, cls, ex, cs, cn, run_s, run_n)
     r_with, r_without, e_with, e_without = cls
     rounding = (_verdict("rounding", True, bad_with == 0, pts, r_with, _NAN, _EMPTY2, _EMPTY3),
                 _verdict("rounding", False, bad_without == 0, pts, r_without, _NAN, _EMPTY2, _EMPTY3))
     if cs == 0 and cn == 0:  # free either way: no contacts to unpack
         return rounding, (_verdict("exact", True, True, pts, e_with, _free(clear_s), _EMPTY2, _EMPTY3),
-                          _verdict("exact", False, True, pts, e_without, _free(clear_n), _EMPTY2, _EMPTY3))
-    ex.setflags(write=False)
+                          _verdict("exact", False, True, pts, e_without, _free(clear_n), _EMPTY2, _EMPTY3)), kept
     m = 3 * (cs + cn)
     iv = (ex[:3 * cs].reshape(cs, 3), ex[3 * cs:m].reshape(cn, 3))
     mid = (ex[m:m + 2 * cs].reshape(cs, 2), ex[m + 2 * cs:].reshape(cn, 2))
@@ -857,7 +950,7 @@ def judge(ev: ExactValidator, traj: Trajectory) -> tuple[tuple[Verdict, Verdict]
             exact.append(_verdict("exact", k == 0, True, pts, row, _free(clear), _EMPTY2, _EMPTY3))
         else:
             exact.append(_verdict("exact", k == 0, False, pts, row, 0.0, mid[k], iv[k]))
-    return rounding, (exact[0], exact[1])
+    return rounding, (exact[0], exact[1]), kept
 
 
 def _free(clear: float) -> float:

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import heapq
 import math
+import struct
 
 import numpy as np
 import pytest
@@ -23,7 +24,7 @@ from planners.run import make_run
 from planners.search import plan
 from planners.smoothing import smooth
 from planners.validate import (BLOCKED_HIT, BUFFER_HIT, OK, OUTSIDE, ExactValidator, _box_dist, _clearance_kernel,
-                               _monotone_splits, _part_square_dist, _true_classes, validate_rounding)
+                               _clearance_of, _monotone_splits, _part_square_dist, _true_classes, validate_rounding)
 
 
 def _campaign_paths(envs: int = 4):
@@ -159,7 +160,7 @@ def test_one_pass_gives_both_validators_classes_on_borders_ties_and_inside():
     points inside cells, on cell borders and corners (x + ½ integral, where rint ties to even
     and two or four squares hold the point), off the map, next to blocked and buffer cells.
     Treating a border point as inside its floor(x + ½) cell, or rounding half up, fails it."""
-    from planners.validate import _sample_classes
+    from planners.validate import _NO_JUDGED, _sample_classes
 
     env = Environment.from_ascii("#....\n.....\n..#..\n.....", buffer=1)
     rng = np.random.default_rng(5)
@@ -169,7 +170,7 @@ def test_one_pass_gives_both_validators_classes_on_borders_ties_and_inside():
     mixed = np.column_stack([rng.choice(halves, 200), rng.uniform(-1.0, 5.0, 200)])
     pts = np.concatenate([inside, grid, mixed, mixed[:, ::-1]])
     fl = np.concatenate([rng.random(3), pts.ravel()])
-    cls, bad_with, bad_without = _sample_classes(fl, 3, len(pts), env.classes)
+    cls, bad_with, bad_without = _sample_classes(fl, 3, len(pts), env.classes, 0, 0, _NO_JUDGED[3], 0)
     for safety, row in ((True, 0), (False, 1)):
         want = _rounding_oracle(env, pts, safety)
         assert np.array_equal(cls[row], want), safety
@@ -298,6 +299,82 @@ def test_clearance_of_bent_pieces_near_squares_is_the_minimum_over_every_square(
             assert got == _clearance_brute(coef, forb)
             far += got > 2.0
     assert far > 50
+
+
+
+def test_clearance_taken_in_runs_of_pieces_is_the_clearance_of_all():
+    # the judge kernel measures a run of pieces another curve shares first, the rest after it with
+    # that run's value as the bound: the minimum must be the one-pass value, bit for bit, wherever
+    # the run lies (a bound that pruned a nearer square, or a run measured twice short, fails it)
+    rng = np.random.default_rng(11)
+    split = 0
+    for _ in range(600):
+        forb = (rng.random((16, 16)) < 0.12).astype(np.uint8)
+        coef = np.concatenate([_random_curve(rng, 5.0, 11.0) for _ in range(2)])
+        whole = _clearance_kernel(coef, forb)
+        for lo, hi in ((0, 6), (1, 5), (2, 4), (3, 3), (0, 1), (5, 6)):
+            run = _clearance_of(coef, forb, lo, hi, math.inf)
+            got = _clearance_of(coef, forb, hi, 6, _clearance_of(coef, forb, 0, lo, run))
+            assert struct.pack("<d", got) == struct.pack("<d", whole), (lo, hi)
+            split += 0.0 < got < run
+    assert split > 50  # the other pieces were nearer than the run: the bound did not end the search
+
+
+def _dense_paths():
+    """Zigzag paths across dense maps (contacts on the first, the last and the middle segments,
+    or none), each with an ExactValidator: where partners' shared pieces matter."""
+    rng = np.random.default_rng(3)
+    out = []
+    for k in range(40):
+        size = int(rng.integers(12, 30))
+        elev = np.where(rng.random((size, size)) < (0.02 if k % 4 == 0 else 0.12), 100, 0).astype(np.int16)
+        env = Environment(elev, buffer=int(k % 2))
+        pts = [rng.integers(0, size, 2)]
+        while len(pts) < 3 + k % 8:
+            q = rng.integers(0, size, 2)
+            if not np.array_equal(q, pts[-1]):
+                pts.append(q)
+        out.append((env, np.array(pts, dtype=np.int64)))
+    return out
+
+
+def _kernel_bits(kept: tuple) -> tuple:
+    """What a judge kernel call gave (:func:`planners.validate._judge`'s third result) but its ``lo``, to compare."""
+    return tuple(v.tobytes() if isinstance(v, np.ndarray) else struct.pack("<d", v) if isinstance(v, float) else v
+                 for v in kept[1:7])
+
+
+@pytest.mark.parametrize("order", [("bezier1", "bezier2", "bezier3", "bezier4"),
+                                   ("bezier4", "bezier3", "bezier2", "bezier1")])
+def test_partners_take_the_pieces_they_share_bit_for_bit(order):
+    # bezier1/bezier3 and bezier2/bezier4 share all pieces but those at the path's ends: the one
+    # judged second copies its partner's samples, classes and contacts of those pieces and reuses
+    # their clearance; every array and number must be what judging it alone gives
+    from planners.validate import _judge
+
+    seen = {"taken": 0, "contact inside": 0, "contact outside only": 0, "free": 0}
+    for env, path in _dense_paths() + PATHS:
+        work = PathWork(env, path, ExactValidator(env))
+        for approach in order:
+            traj = work.trajectory(approach, work.plain(approach))
+            curve = work._judged(work._curve(traj), traj)
+            alone = smooth(np.array(path), approach)
+            rounding, exact, kept = _judge(ExactValidator(env), alone)
+            assert curve.rounding == rounding and curve.exact == exact, approach
+            for mine, theirs in zip(curve.rounding + curve.exact, rounding + exact):
+                assert struct.pack("<d", mine.clearance) == struct.pack("<d", theirs.clearance)
+            if curve.shares is None:
+                continue
+            assert _kernel_bits(curve.judged) == _kernel_bits(kept), approach
+            partner = work._named.get(curve.shares[0])
+            if partner is None or work._of_pieces[id(partner.pieces)].judged is None:
+                continue  # judged first: nothing to take
+            seen["taken"] += 1
+            _, lo, hi = curve.shares
+            inside = [iv for v in exact for iv in v.contact_intervals[:, 0].tolist() if lo <= iv < hi]
+            key = "contact inside" if inside else "free" if exact[1].ok else "contact outside only"
+            seen[key] += 1
+    assert min(seen.values()) >= 5, seen
 
 
 # ------------------------------------------------------------------ compiled metrics vs numpy
