@@ -28,7 +28,6 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import NamedTuple
 
 import numba
 import numpy as np
@@ -273,16 +272,60 @@ def construct(
     return built.pieces, built.fractions, built.corners
 
 
-class _Built(NamedTuple):
+class _Built:
     """What :func:`_construct` makes: :func:`construct`'s three results and the arrays a
-    :class:`Trajectory` keeps (``ctrl``, ``deg``, ``power``)."""
+    :class:`Trajectory` keeps (``ctrl``, ``deg``, ``power``).
 
-    pieces: tuple[np.ndarray, ...]
-    fractions: tuple[np.ndarray, ...]
-    corners: np.ndarray
-    ctrl: np.ndarray
-    deg: np.ndarray
-    power: np.ndarray
+    ``pieces`` (a view per piece) are made on first use: making them costs about a tenth of a
+    microsecond a piece, and a campaign needs none of them — it archives them from
+    :meth:`packed`, the same values.
+    """
+
+    __slots__ = ("_pieces", "_fl", "fractions", "corners", "ctrl", "deg", "power")
+
+    def __init__(self, fl: np.ndarray, fractions: tuple[np.ndarray, ...], corners: np.ndarray, ctrl: np.ndarray,
+                 deg: np.ndarray, power: np.ndarray) -> None:
+        self._pieces: tuple[np.ndarray, ...] | None = None
+        self._fl = fl  # the construction kernel's floats (ctrl, power, ends), read-only
+        self.fractions, self.corners, self.ctrl, self.deg, self.power = fractions, corners, ctrl, deg, power
+
+    @property
+    def pieces(self) -> tuple[np.ndarray, ...]:
+        """(d+1)×2 read-only control points per piece (views, made once)."""
+        if self._pieces is None:
+            n = self.deg.shape[0]
+            ctrl, ends = self.ctrl, self._fl[12 * n:].reshape(n, 2, 2)
+            # a quadratic piece is its control points, a linear one its two ends: indexing a row
+            # costs a third of slicing the stations
+            self._pieces = tuple([ctrl[i] if d == 2 else ends[i] for i, d in enumerate(self.deg.tolist())])
+        return self._pieces
+
+    def packed(self) -> tuple[list[list[int]], np.ndarray]:
+        """The pieces' shapes and their values one piece after the other, without making the pieces:
+        a quadratic piece's ``ctrl`` row, a linear one's first and last (its ends, the same floats)."""
+        n = self.deg.shape[0]
+        keep = np.ones((n, 3, 2), dtype=bool)
+        keep[self.deg == 1, 1] = False
+        return [[d + 1, 2] for d in self.deg.tolist()], self.ctrl[keep]
+
+
+class _LazyPieces:
+    """``pieces`` of a record made from a :class:`_Built` (kept as ``_b``, trusted) without them:
+    taken from it on first use, so that they are made only if someone looks (the archive does
+    not: :meth:`_unmade_pieces`)."""
+
+    def __getattr__(self, name: str):  # only for what the instance lacks
+        if name == "pieces":
+            b = self.__dict__.get("_b")
+            if b is not None:
+                pieces = self.__dict__["pieces"] = b.pieces
+                return pieces
+        raise AttributeError(f"{type(self).__name__!r} object has no attribute {name!r}")
+
+    def _unmade_pieces(self) -> "_Built | None":
+        """The construction whose :meth:`_Built.packed` gives this record's pieces, while it has not made them."""
+        d = self.__dict__
+        return None if "pieces" in d else d.get("_b")
 
 
 _NO_FRACTIONS = readonly(np.zeros(0, dtype=np.float64))
@@ -307,18 +350,12 @@ def _construct(path: np.ndarray, F: np.ndarray, counts: np.ndarray, fractions: t
     fl.setflags(write=False)
     ints.setflags(write=False)
     c = 6 * n
-    ctrl = fl[:c].reshape(n, 3, 2)
-    ends = fl[2 * c:].reshape(n, 2, 2)
-    deg = ints[:n]
-    # a quadratic piece is its control points, a linear one its two ends: indexing a row costs a
-    # third of slicing the stations
-    pieces = tuple([ctrl[i] if d == 2 else ends[i] for i, d in enumerate(deg.tolist())])
     if fractions is None:  # views of F, so F is read-only from now on
         F.setflags(write=False)  # C-contiguous float64 already (the kernel took it)
         r = ints[2 * n:].tolist()
         k = len(r) // 2
         fractions = tuple([F[a:b] if a < b else _NO_FRACTIONS for a, b in zip(r[:k], r[k:])])
-    return _Built(pieces, fractions, ints[n:2 * n], ctrl, deg, fl[c:2 * c].reshape(n, 3, 2))
+    return _Built(fl, fractions, ints[n:2 * n], fl[:c].reshape(n, 3, 2), ints[:n], fl[c:2 * c].reshape(n, 3, 2))
 
 
 def quadratic_arc_length(p0: np.ndarray, p1: np.ndarray, p2: np.ndarray) -> float:
@@ -363,7 +400,7 @@ def quadratic_arc_length(p0: np.ndarray, p1: np.ndarray, p2: np.ndarray) -> floa
 
 # -------------------------------------------------------------------------- Trajectory
 @dataclass(frozen=True, eq=False)
-class AdaptiveStep(ValueEq):
+class AdaptiveStep(_LazyPieces, ValueEq):
     """One iteration of an adaptive approach.
 
     Attributes
@@ -390,7 +427,7 @@ class AdaptiveStep(ValueEq):
 
 
 @dataclass(frozen=True, eq=False)
-class Trajectory(ValueEq):
+class Trajectory(_LazyPieces, ValueEq):
     """A smoothed trajectory: consecutive linear/quadratic Bézier pieces (paper §3.2).
 
     Attributes
@@ -473,9 +510,10 @@ class Trajectory(ValueEq):
                samples: tuple | None = None, lengths: np.ndarray | None = None) -> "Trajectory":
         """A trajectory from :func:`_construct`'s output, trusted: no conversions or checks
         (``approach``/``driver`` canonical, ``path`` a read-only k×2 int64 array; ``samples`` and
-        ``lengths``, when given, what :meth:`_adopt_samples` kept for the same pieces)."""
+        ``lengths``, when given, what :meth:`_adopt_samples` kept for the same pieces); ``pieces``
+        taken from ``built`` when first asked for (:class:`_LazyPieces`)."""
         self = object.__new__(cls)
-        self.__dict__.update(approach=approach, path=path, pieces=built.pieces, fractions=built.fractions,
+        self.__dict__.update(approach=approach, path=path, _b=built, fractions=built.fractions,
                              iterations=int(iterations), converged=None if converged is None else bool(converged),
                              history=tuple(history), driver=driver, _ctrl=built.ctrl, _deg=built.deg,
                              _power=built.power, _samples=samples, _lengths=lengths)
@@ -489,7 +527,7 @@ class Trajectory(ValueEq):
 
     @property
     def n_pieces(self) -> int:
-        return len(self.pieces)
+        return len(self._deg)  # type: ignore[attr-defined]
 
     @property
     def degrees(self) -> np.ndarray:
@@ -585,7 +623,7 @@ class Trajectory(ValueEq):
         if d["_samples"] is None:
             fl.setflags(write=False)
             idx.setflags(write=False)
-            n, m = len(self.pieces), len(idx)
+            n, m = len(self._deg), len(idx)  # type: ignore[attr-defined]
             pts = fl[n:n + 2 * m].reshape(m, 2)
             d["_samples"] = (pts, idx, fl[n + 2 * m:])
             d["_lengths"] = fl[:n]

@@ -9,7 +9,10 @@ one path:
 * every set of inserted points asked for, constructed once (:func:`planners.bezier._construct`);
 * per distinct curve: its samples with both rounding verdicts and both exact verdicts (one
   compiled kernel call, :func:`planners.validate.judge`, the first time any of them is asked
-  for), and its shape metrics (another), handed out as the same (immutable) objects afterwards.
+  for), and its shape metrics (another), handed out as the same (immutable) objects afterwards;
+* for the fixed approaches whose curves differ on the first and last segments only (bezier1 and
+  bezier3, bezier2 and bezier4: :data:`_PARTNERS`), the run of pieces they share: the one judged
+  second takes its partner's results for those pieces (:func:`planners.validate._judge`).
 
 A curve's results depend on its pieces alone, so sharing them changes no value: a
 trajectory built here is equal, field for field, to the one :func:`planners.smoothing.smooth`
@@ -84,7 +87,7 @@ class PathWork:
         self._source = path
         self._named: dict[object, _Built] = {}
         self._curves: dict[bytes, _Curve] = {}
-        self._of_pieces: dict[int, _Curve] = {}  # id(built.pieces) -> curve (the curves keep them alive)
+        self._of_ctrl: dict[int, _Curve] = {}  # id(built.ctrl) -> curve (the curves keep them alive)
         self._poly: np.ndarray | None = None  # the path as float64, for the metrics
         self._first_steps: dict[bool, object] = {}  # an adaptive approach's iteration 0 (planners.smoothing)
         pl = self.path.tolist()  # a few dozen waypoints: lists beat numpy's per-call cost
@@ -122,7 +125,7 @@ class PathWork:
         curve = self._curves.get(key)
         if curve is None:
             curve = self._curves[key] = _Curve(_construct(self.path, F, counts, fractions))
-            self._of_pieces[id(curve.built.pieces)] = curve
+            self._of_ctrl[id(curve.built.ctrl)] = curve
         return curve.built
 
     def named(self, key: object, fractions) -> _Built:
@@ -163,7 +166,7 @@ class PathWork:
             built = self._named[approach] = self._new_curve(F, C, fractions)
             if shared > 0:
                 lo = 1 if ends else k + 1
-                self._of_pieces[id(built.pieces)].shares = (_PARTNERS[approach], lo, lo + shared)
+                self._of_ctrl[id(built.ctrl)].shares = (_PARTNERS[approach], lo, lo + shared)
         return built
 
     def is_path(self, path: object) -> bool:
@@ -172,12 +175,13 @@ class PathWork:
 
     def trajectory(self, approach: str, built: _Built, **kw) -> Trajectory:
         """A :class:`Trajectory` of this path on ``built`` (from :meth:`build`), sharing its samples."""
-        curve = self._of_pieces[id(built.pieces)]
+        curve = self._of_ctrl[id(built.ctrl)]
         return Trajectory._built(approach, self.path, built, samples=curve.samples, lengths=curve.lengths, **kw)
 
     def _curve(self, traj: Trajectory) -> _Curve | None:
-        curve = self._of_pieces.get(id(traj.pieces))
-        if curve is None or curve.built.pieces is not traj.pieces:
+        ctrl = traj._ctrl  # type: ignore[attr-defined]
+        curve = self._of_ctrl.get(id(ctrl))
+        if curve is None or curve.built.ctrl is not ctrl:
             return None
         return curve
 
@@ -190,7 +194,7 @@ class PathWork:
             else:
                 partner, lo, hi = curve.shares
                 other = self._named.get(partner)
-                judged = None if other is None else self._of_pieces[id(other.pieces)].judged
+                judged = None if other is None else self._of_ctrl[id(other.ctrl)].judged
                 curve.rounding, curve.exact, curve.judged = _judge(self.exact, traj, lo, hi, judged)
             curve.samples, curve.lengths = traj._samples, traj._lengths  # type: ignore[attr-defined]
         return curve
@@ -213,7 +217,7 @@ class PathWork:
     def verdict_of(self, built: _Built, validator: str, safety: bool) -> Verdict:
         """The ``(validator, safety)`` verdict of the curve ``built`` (from :meth:`build`), without a
         trajectory to ask with once the curve is judged."""
-        curve = self._of_pieces[id(built.pieces)]
+        curve = self._of_ctrl[id(built.ctrl)]
         if curve.rounding is None:
             self._judged(curve, self.trajectory("bezier4", built))  # any approach: judging reads the pieces
         pair = curve.rounding if validator == "rounding" else curve.exact

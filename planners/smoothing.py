@@ -169,10 +169,10 @@ def _first_step(work: PathWork, ok: bool) -> AdaptiveStep:
 
 def _step(iteration: int, built, tightened: np.ndarray, ok: bool) -> AdaptiveStep:
     """:class:`AdaptiveStep` of trusted parts (``built`` from :meth:`PathWork.build`, ``tightened``
-    read-only int64), without ``__post_init__``: a plain function, cheaper than a class method."""
+    read-only int64), without ``__post_init__``: a plain function, cheaper than a class method; its
+    pieces are ``built``'s, taken when first asked for (:class:`planners.bezier._LazyPieces`)."""
     step = object.__new__(AdaptiveStep)
-    step.__dict__.update(iteration=iteration, pieces=built.pieces, fractions=built.fractions, tightened=tightened,
-                         ok=bool(ok))
+    step.__dict__.update(iteration=iteration, _b=built, fractions=built.fractions, tightened=tightened, ok=bool(ok))
     return step
 
 

@@ -267,6 +267,12 @@ def encode_dataclass(value: Any, replace: dict[str, Any] | None = None) -> dict[
         if hit is not None:
             return hit
     name, names = _dataclass_info(type(value))
+    if replace is None:
+        lazy = _LAZY_PIECES.get(type(value))
+        if lazy is None:
+            lazy = _LAZY_PIECES[type(value)] = hasattr(type(value), "_unmade_pieces")
+        if lazy:
+            replace = _unmade_pieces(value)
     if replace:
         fields = {n: replace[n] if n in replace else encode(getattr(value, n)) for n in names}
     else:
@@ -275,6 +281,29 @@ def encode_dataclass(value: Any, replace: dict[str, Any] | None = None) -> dict[
     if memo is not None:
         memo.keep(value, out)
     return out
+
+
+#: dataclass -> whether its records may not have made their ``pieces`` yet (those of
+#: :class:`planners.bezier._LazyPieces`, found by its method: the codec imports no planners)
+_LAZY_PIECES: dict[type, bool] = {}
+
+
+def _unmade_pieces(value: Any) -> dict[str, Any] | None:
+    """``{"pieces": <its $arrays form>}`` of a record that has not made its pieces, from its
+    construction's packed values (:meth:`planners.bezier._Built.packed`) without making them: the
+    form :func:`_encode_arrays` gives the pieces, one per construction in :func:`shared_values`."""
+    built = value._unmade_pieces()
+    if built is None:
+        return None
+    memo = _MEMO.get()
+    out = memo.get(built) if memo is not None else None
+    if out is None:
+        shapes, flat = built.packed()
+        name, little = _dtype_info(flat.dtype)
+        out = {"$arrays": {"dtype": name, "shapes": shapes, "data": _b64(_le_bytes(flat, little))}}
+        if memo is not None:
+            memo.keep(built, out)
+    return {"pieces": out}
 
 
 def _same(v: Any) -> Any:

@@ -367,7 +367,7 @@ def test_partners_take_the_pieces_they_share_bit_for_bit(order):
                 continue
             assert _kernel_bits(curve.judged) == _kernel_bits(kept), approach
             partner = work._named.get(curve.shares[0])
-            if partner is None or work._of_pieces[id(partner.pieces)].judged is None:
+            if partner is None or work._of_ctrl[id(partner.ctrl)].judged is None:
                 continue  # judged first: nothing to take
             seen["taken"] += 1
             _, lo, hi = curve.shares

@@ -153,3 +153,30 @@ def test_a_moved_dataclass_decodes_under_its_old_path(monkeypatch):
     obj = encode(step)
     assert obj["$dataclass"] == "planners.bezier.AdaptiveStep"
     assert decode({**obj, "$dataclass": "planners.smoothing.AdaptiveStep"}) == step
+
+
+def test_unmade_pieces_are_archived_as_made_ones_without_making_them():
+    # a run's trajectories and adaptive steps take their pieces from the construction when first
+    # asked for; the archive packs them from its arrays instead: the same JSON as the pieces made,
+    # and they stay unmade (packing a linear piece's middle control point, or its rows in another
+    # order, would change the bytes)
+    from planners.grid import Environment
+    from planners.run import make_run
+    from uavlog.codec import shared_values
+
+    env = Environment.from_ascii("......\n.##...\n...#..\n......\n.#....", buffer=0)
+    run = make_run(env, (0, 0), (5, 4), trace=False)
+    records = [a.trajectory for a in run.approaches] + [s for a in run.approaches for s in a.trajectory.history]
+    assert len(records) > 7 and all("pieces" not in r.__dict__ for r in records)
+    assert {len(p) for p in records[3]._b.pieces} == {2, 3}  # bezier4: linear and quadratic pieces
+    with shared_values():
+        lazy = [json.dumps(encode(r)) for r in records]
+    assert all("pieces" not in r.__dict__ for r in records)
+    made = [r.pieces for r in records]
+    assert all("pieces" in r.__dict__ for r in records)
+    assert lazy == [json.dumps(encode(r)) for r in records]
+    for r, pieces in zip(records, made):
+        cls = type(r)
+        fresh = cls(**{f: getattr(r, f) for f in cls.__dataclass_fields__})  # made by the constructor
+        assert json.dumps(encode(fresh)) == json.dumps(encode(r))
+        assert all(not p.flags.writeable for p in pieces)
