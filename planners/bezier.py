@@ -28,7 +28,6 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import NamedTuple
 
 import numba
 import numpy as np
@@ -273,19 +272,65 @@ def construct(
     return built.pieces, built.fractions, built.corners
 
 
-class _Built(NamedTuple):
+class _Built:
     """What :func:`_construct` makes: :func:`construct`'s three results and the arrays a
-    :class:`Trajectory` keeps (``ctrl``, ``deg``, ``power``)."""
+    :class:`Trajectory` keeps (``ctrl``, ``deg``, ``power``).
 
-    pieces: tuple[np.ndarray, ...]
-    fractions: tuple[np.ndarray, ...]
-    corners: np.ndarray
-    ctrl: np.ndarray
-    deg: np.ndarray
-    power: np.ndarray
+    ``pieces`` (a view per piece) are made on first use: making them costs about a tenth of a
+    microsecond a piece, and a campaign needs none of them — it archives them from
+    :meth:`packed`, the same values.
+    """
+
+    __slots__ = ("_pieces", "_fl", "fractions", "corners", "ctrl", "deg", "power")
+
+    def __init__(self, fl: np.ndarray, fractions: tuple[np.ndarray, ...], corners: np.ndarray, ctrl: np.ndarray,
+                 deg: np.ndarray, power: np.ndarray) -> None:
+        self._pieces: tuple[np.ndarray, ...] | None = None
+        self._fl = fl  # the construction kernel's floats (ctrl, power, ends), read-only
+        self.fractions, self.corners, self.ctrl, self.deg, self.power = fractions, corners, ctrl, deg, power
+
+    @property
+    def pieces(self) -> tuple[np.ndarray, ...]:
+        """(d+1)×2 read-only control points per piece (views, made once)."""
+        if self._pieces is None:
+            n = self.deg.shape[0]
+            ctrl, ends = self.ctrl, self._fl[12 * n:].reshape(n, 2, 2)
+            # a quadratic piece is its control points, a linear one its two ends: indexing a row
+            # costs a third of slicing the stations
+            self._pieces = tuple([ctrl[i] if d == 2 else ends[i] for i, d in enumerate(self.deg.tolist())])
+        return self._pieces
+
+    def packed(self) -> tuple[list[list[int]], np.ndarray]:
+        """The pieces' shapes and their values one piece after the other, without making the pieces:
+        a quadratic piece's ``ctrl`` row, a linear one's first and last (its ends, the same floats)."""
+        n = self.deg.shape[0]
+        keep = np.ones((n, 3, 2), dtype=bool)
+        keep[self.deg == 1, 1] = False
+        return [[d + 1, 2] for d in self.deg.tolist()], self.ctrl[keep]
+
+
+class _LazyPieces:
+    """``pieces`` of a record made from a :class:`_Built` (kept as ``_b``, trusted) without them:
+    taken from it on first use, so that they are made only if someone looks (the archive does
+    not: :meth:`_unmade_pieces`)."""
+
+    def __getattr__(self, name: str):  # only for what the instance lacks
+        if name == "pieces":
+            b = self.__dict__.get("_b")
+            if b is not None:
+                pieces = self.__dict__["pieces"] = b.pieces
+                return pieces
+        raise AttributeError(f"{type(self).__name__!r} object has no attribute {name!r}")
+
+    def _unmade_pieces(self) -> "_Built | None":
+        """The construction whose :meth:`_Built.packed` gives this record's pieces, while it has not made them."""
+        d = self.__dict__
+        return None if "pieces" in d else d.get("_b")
 
 
 _NO_FRACTIONS = readonly(np.zeros(0, dtype=np.float64))
+#: No pieces' samples (an empty int64 array, read-only), as :func:`_sample_kernel` takes none to copy.
+_NO_PIECES = readonly(np.zeros(0, dtype=np.int64))
 
 
 def _construct(path: np.ndarray, F: np.ndarray, counts: np.ndarray, fractions: tuple | None = None) -> _Built:
@@ -305,18 +350,12 @@ def _construct(path: np.ndarray, F: np.ndarray, counts: np.ndarray, fractions: t
     fl.setflags(write=False)
     ints.setflags(write=False)
     c = 6 * n
-    ctrl = fl[:c].reshape(n, 3, 2)
-    ends = fl[2 * c:].reshape(n, 2, 2)
-    deg = ints[:n]
-    # a quadratic piece is its control points, a linear one its two ends: indexing a row costs a
-    # third of slicing the stations
-    pieces = tuple([ctrl[i] if d == 2 else ends[i] for i, d in enumerate(deg.tolist())])
     if fractions is None:  # views of F, so F is read-only from now on
         F.setflags(write=False)  # C-contiguous float64 already (the kernel took it)
         r = ints[2 * n:].tolist()
         k = len(r) // 2
         fractions = tuple([F[a:b] if a < b else _NO_FRACTIONS for a, b in zip(r[:k], r[k:])])
-    return _Built(pieces, fractions, ints[n:2 * n], ctrl, deg, fl[c:2 * c].reshape(n, 3, 2))
+    return _Built(fl, fractions, ints[n:2 * n], fl[:c].reshape(n, 3, 2), ints[:n], fl[c:2 * c].reshape(n, 3, 2))
 
 
 def quadratic_arc_length(p0: np.ndarray, p1: np.ndarray, p2: np.ndarray) -> float:
@@ -361,7 +400,7 @@ def quadratic_arc_length(p0: np.ndarray, p1: np.ndarray, p2: np.ndarray) -> floa
 
 # -------------------------------------------------------------------------- Trajectory
 @dataclass(frozen=True, eq=False)
-class AdaptiveStep(ValueEq):
+class AdaptiveStep(_LazyPieces, ValueEq):
     """One iteration of an adaptive approach.
 
     Attributes
@@ -388,7 +427,7 @@ class AdaptiveStep(ValueEq):
 
 
 @dataclass(frozen=True, eq=False)
-class Trajectory(ValueEq):
+class Trajectory(_LazyPieces, ValueEq):
     """A smoothed trajectory: consecutive linear/quadratic Bézier pieces (paper §3.2).
 
     Attributes
@@ -471,9 +510,10 @@ class Trajectory(ValueEq):
                samples: tuple | None = None, lengths: np.ndarray | None = None) -> "Trajectory":
         """A trajectory from :func:`_construct`'s output, trusted: no conversions or checks
         (``approach``/``driver`` canonical, ``path`` a read-only k×2 int64 array; ``samples`` and
-        ``lengths``, when given, what :meth:`_adopt_samples` kept for the same pieces)."""
+        ``lengths``, when given, what :meth:`_adopt_samples` kept for the same pieces); ``pieces``
+        taken from ``built`` when first asked for (:class:`_LazyPieces`)."""
         self = object.__new__(cls)
-        self.__dict__.update(approach=approach, path=path, pieces=built.pieces, fractions=built.fractions,
+        self.__dict__.update(approach=approach, path=path, _b=built, fractions=built.fractions,
                              iterations=int(iterations), converged=None if converged is None else bool(converged),
                              history=tuple(history), driver=driver, _ctrl=built.ctrl, _deg=built.deg,
                              _power=built.power, _samples=samples, _lengths=lengths)
@@ -487,7 +527,7 @@ class Trajectory(ValueEq):
 
     @property
     def n_pieces(self) -> int:
-        return len(self.pieces)
+        return len(self._deg)  # type: ignore[attr-defined]
 
     @property
     def degrees(self) -> np.ndarray:
@@ -571,7 +611,8 @@ class Trajectory(ValueEq):
     def _sampled(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         cached = self._samples  # type: ignore[attr-defined]
         if cached is None:
-            self._adopt_samples(*_sample_kernel(self._ctrl, self._deg, self._power))  # type: ignore[attr-defined]
+            fl, idx = _sample_kernel(self._ctrl, self._deg, self._power, 0, 0, 0, _NO_FRACTIONS, _NO_PIECES)[:2]  # type: ignore[attr-defined]
+            self._adopt_samples(fl, idx)
             cached = self._samples  # type: ignore[attr-defined]
         return cached
 
@@ -582,7 +623,7 @@ class Trajectory(ValueEq):
         if d["_samples"] is None:
             fl.setflags(write=False)
             idx.setflags(write=False)
-            n, m = len(self.pieces), len(idx)
+            n, m = len(self._deg), len(idx)  # type: ignore[attr-defined]
             pts = fl[n:n + 2 * m].reshape(m, 2)
             d["_samples"] = (pts, idx, fl[n + 2 * m:])
             d["_lengths"] = fl[:n]
@@ -661,34 +702,60 @@ def _arc_lengths(power: np.ndarray, deg: np.ndarray) -> np.ndarray:
 
 
 @numba.njit(cache=True, no_cfunc_wrapper=True)
-def _sample_kernel(ctrl: np.ndarray, deg: np.ndarray, power: np.ndarray):
+def _sample_kernel(ctrl: np.ndarray, deg: np.ndarray, power: np.ndarray, lo: int, hi: int, dlo: int,
+                   dfl: np.ndarray, didx: np.ndarray):
     """Arc lengths of the ``n`` pieces and the ``m`` samples of the module docstring:
-    ``(floats, piece)``, ``floats`` packing the lengths, the points (m×2) and their ``t``."""
+    ``(floats, piece, k0, k1, kd)``, ``floats`` packing the lengths, the points (m×2) and their ``t``.
+
+    Pieces ``[lo, hi)`` (none if the range is empty; never piece 0) are pieces ``[dlo, dlo + hi - lo)``
+    of another curve, ``(dfl, didx)`` this kernel's output for it: their lengths and samples are
+    copied, not computed — a piece's length and samples are its own, so the values are the same.
+    ``[k0, k1)`` are their samples here, from the other curve's sample ``kd`` on.
+    """
     n = ctrl.shape[0]
+    dn = dfl.shape[0] - 3 * didx.shape[0]  # the other curve's pieces
     steps = np.empty(n, dtype=np.int64)
     m = 1
     out = np.empty(n)
+    k0 = k1 = 1
     for i in range(n):
-        out[i] = _arc_length(power, deg, i)
+        out[i] = dfl[dlo + i - lo] if lo <= i < hi else _arc_length(power, deg, i)
         steps[i] = max(2, int(np.ceil(out[i] / SAMPLE_SPACING - _CEIL_SLACK)))
         m += steps[i]
+        if i < lo:
+            k0 += steps[i]
+        if i < hi:
+            k1 += steps[i]
+    kd = 1
+    if lo < hi:
+        while didx[kd] < dlo:
+            kd += 1
+    else:
+        k1 = k0
     fl = np.empty(n + 3 * m)
     for i in range(n):
         fl[i] = out[i]
     idx = np.empty(m, dtype=np.int64)
-    p, tt = n, n + 2 * m  # point k at fl[p + 2k], its t at fl[tt + k]
+    p, tt = n, n + 2 * m  # point k at fl[p + 2k], its t at fl[tt + k]; the other curve's likewise
+    dm = didx.shape[0]
+    dp, dt = dn + 2 * (kd - k0), dn + 2 * dm + kd - k0  # sample k here is the other's k + kd - k0
     idx[0] = 0
     fl[tt] = 0.0
     fl[p], fl[p + 1] = _point(ctrl, deg, np.int64(0), 0.0)
     k = 1
     for i in range(n):
+        shared = lo <= i < hi
         for j in range(1, steps[i] + 1):
             idx[k] = i
-            u = j / steps[i]
-            fl[tt + k] = u
-            fl[p + 2 * k], fl[p + 2 * k + 1] = _point(ctrl, deg, i, u)
+            if shared:
+                fl[tt + k] = dfl[dt + k]
+                fl[p + 2 * k], fl[p + 2 * k + 1] = dfl[dp + 2 * k], dfl[dp + 2 * k + 1]
+            else:
+                u = j / steps[i]
+                fl[tt + k] = u
+                fl[p + 2 * k], fl[p + 2 * k + 1] = _point(ctrl, deg, i, u)
             k += 1
-    return fl, idx
+    return fl, idx, k0, k1, kd
 
 
 @numba.njit(cache=True, no_cfunc_wrapper=True)

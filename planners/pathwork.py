@@ -9,7 +9,10 @@ one path:
 * every set of inserted points asked for, constructed once (:func:`planners.bezier._construct`);
 * per distinct curve: its samples with both rounding verdicts and both exact verdicts (one
   compiled kernel call, :func:`planners.validate.judge`, the first time any of them is asked
-  for), and its shape metrics (another), handed out as the same (immutable) objects afterwards.
+  for), and its shape metrics (another), handed out as the same (immutable) objects afterwards;
+* for the fixed approaches whose curves differ on the first and last segments only (bezier1 and
+  bezier3, bezier2 and bezier4: :data:`_PARTNERS`), the run of pieces they share: the one judged
+  second takes its partner's results for those pieces (:func:`planners.validate._judge`).
 
 A curve's results depend on its pieces alone, so sharing them changes no value: a
 trajectory built here is equal, field for field, to the one :func:`planners.smoothing.smooth`
@@ -26,7 +29,7 @@ import numpy as np
 from .arrays import readonly
 from .bezier import _HALF, _NO_FRACTIONS, _QUARTERS, Trajectory, _Built, _construct, as_path, flat_plain_fractions
 from .metrics import ShapeMetrics, _shape_metrics, shape_metrics
-from .validate import ExactValidator, Verdict, judge, rounding_verdicts
+from .validate import ExactValidator, Verdict, _judge, judge, rounding_verdicts
 
 if TYPE_CHECKING:  # pragma: no cover
     from .grid import Environment
@@ -41,9 +44,14 @@ _COUNT_ROWS = {1: readonly(np.ones(_ROW, dtype=np.int64)), 2: readonly(np.full(_
 
 
 class _Curve:
-    """What one distinct curve of a path has computed so far."""
+    """What one distinct curve of a path has computed so far.
 
-    __slots__ = ("built", "samples", "lengths", "rounding", "exact", "metrics")
+    ``shares``: for a fixed approach's curve, ``(partner, lo, hi)`` when its pieces ``[lo, hi)`` are
+    pieces of the fixed approach ``partner``'s curve (:data:`_PARTNERS`); ``judged``: what its judge
+    kernel call gave (:func:`planners.validate._judge`), for the partner to take.
+    """
+
+    __slots__ = ("built", "samples", "lengths", "rounding", "exact", "metrics", "shares", "judged")
 
     def __init__(self, built: _Built) -> None:
         self.built = built
@@ -51,6 +59,13 @@ class _Curve:
         self.rounding: tuple[Verdict, Verdict] | None = None
         self.exact: tuple[Verdict, Verdict] | None = None
         self.metrics: ShapeMetrics | None = None
+        self.shares: tuple[str, int, int] | None = None
+        self.judged: tuple | None = None
+
+
+#: The fixed approaches whose curves differ on the first and the last segment only (no inserted
+#: points there, or the same as on the others): all their other pieces are the same, bit for bit.
+_PARTNERS = {"bezier1": "bezier3", "bezier3": "bezier1", "bezier2": "bezier4", "bezier4": "bezier2"}
 
 
 class PathWork:
@@ -72,7 +87,7 @@ class PathWork:
         self._source = path
         self._named: dict[object, _Built] = {}
         self._curves: dict[bytes, _Curve] = {}
-        self._of_pieces: dict[int, _Curve] = {}  # id(built.pieces) -> curve (the curves keep them alive)
+        self._of_ctrl: dict[int, _Curve] = {}  # id(built.ctrl) -> curve (the curves keep them alive)
         self._poly: np.ndarray | None = None  # the path as float64, for the metrics
         self._first_steps: dict[bool, object] = {}  # an adaptive approach's iteration 0 (planners.smoothing)
         pl = self.path.tolist()  # a few dozen waypoints: lists beat numpy's per-call cost
@@ -110,7 +125,7 @@ class PathWork:
         curve = self._curves.get(key)
         if curve is None:
             curve = self._curves[key] = _Curve(_construct(self.path, F, counts, fractions))
-            self._of_pieces[id(curve.built.pieces)] = curve
+            self._of_ctrl[id(curve.built.ctrl)] = curve
         return curve.built
 
     def named(self, key: object, fractions) -> _Built:
@@ -131,6 +146,7 @@ class PathWork:
             k = f.size
             ends = approach in ("bezier1", "bezier2")  # no points on the first and the last segment
             nseg = len(self.path) - 1
+            shared = 0
             if 1 < nseg == len(self._segs) and nseg <= _ROW:  # no zero-length segment (a search's path): slices
                 w = nseg - 2 if ends else nseg
                 F = _FRACTION_ROWS[k][:k * w].copy()
@@ -140,10 +156,17 @@ class PathWork:
                     fractions = (_NO_FRACTIONS, *(f,) * w, _NO_FRACTIONS)
                 else:
                     fractions = (f,) * nseg
+                # the pieces from the first inserted point of segment 1 to the last of segment nseg-2,
+                # which the partner has too: after the corner piece at P1 (and, with points on the
+                # first segment, its k linear pieces), k*nseg - 2k - 1 of them
+                shared = k * nseg - 2 * k - 1
             else:  # zero-length segments, a lone segment or a very long path: the rule itself (fresh arrays)
                 F, C = flat_plain_fractions(approach, self.segments, max(nseg, 0))
                 fractions = None  # the construction's views of F
             built = self._named[approach] = self._new_curve(F, C, fractions)
+            if shared > 0:
+                lo = 1 if ends else k + 1
+                self._of_ctrl[id(built.ctrl)].shares = (_PARTNERS[approach], lo, lo + shared)
         return built
 
     def is_path(self, path: object) -> bool:
@@ -152,19 +175,27 @@ class PathWork:
 
     def trajectory(self, approach: str, built: _Built, **kw) -> Trajectory:
         """A :class:`Trajectory` of this path on ``built`` (from :meth:`build`), sharing its samples."""
-        curve = self._of_pieces[id(built.pieces)]
+        curve = self._of_ctrl[id(built.ctrl)]
         return Trajectory._built(approach, self.path, built, samples=curve.samples, lengths=curve.lengths, **kw)
 
     def _curve(self, traj: Trajectory) -> _Curve | None:
-        curve = self._of_pieces.get(id(traj.pieces))
-        if curve is None or curve.built.pieces is not traj.pieces:
+        ctrl = traj._ctrl  # type: ignore[attr-defined]
+        curve = self._of_ctrl.get(id(ctrl))
+        if curve is None or curve.built.ctrl is not ctrl:
             return None
         return curve
 
     def _judged(self, curve: _Curve, traj: Trajectory) -> _Curve:
-        """``curve`` with its samples and all four verdicts (one kernel call the first time)."""
+        """``curve`` with its samples and all four verdicts (one kernel call the first time, which
+        takes the results for the pieces it shares with a partner judged before)."""
         if curve.rounding is None:
-            curve.rounding, curve.exact = judge(self.exact, traj)
+            if curve.shares is None:
+                curve.rounding, curve.exact = judge(self.exact, traj)
+            else:
+                partner, lo, hi = curve.shares
+                other = self._named.get(partner)
+                judged = None if other is None else self._of_ctrl[id(other.ctrl)].judged
+                curve.rounding, curve.exact, curve.judged = _judge(self.exact, traj, lo, hi, judged)
             curve.samples, curve.lengths = traj._samples, traj._lengths  # type: ignore[attr-defined]
         return curve
 
@@ -186,7 +217,7 @@ class PathWork:
     def verdict_of(self, built: _Built, validator: str, safety: bool) -> Verdict:
         """The ``(validator, safety)`` verdict of the curve ``built`` (from :meth:`build`), without a
         trajectory to ask with once the curve is judged."""
-        curve = self._of_pieces[id(built.pieces)]
+        curve = self._of_ctrl[id(built.ctrl)]
         if curve.rounding is None:
             self._judged(curve, self.trajectory("bezier4", built))  # any approach: judging reads the pieces
         pair = curve.rounding if validator == "rounding" else curve.exact
