@@ -14,6 +14,15 @@ one's work. The lock directory is one per user and cache directory, in the tempo
 directory (:func:`lock_dir`). Per function, not per signature, so two processes never
 write one index at once; a lock is released when its file is closed or its holder dies.
 Without ``fcntl`` (not POSIX) nothing is locked.
+
+The same guard keeps the cache honest across files (:func:`_check_sources`): numba checks a
+cached function against the stamp of its own source file only, so a kernel that calls a
+helper of another module (the judge calls the construction's sampling, the search the
+line of sight) would load its old machine code after an edit, or a ``git pull``, of that
+other module alone — the README installs uavplan editable. Before the first load from a
+cache directory, each process compares a hash of every ``planners`` source file with the
+one stored there (``uavplan-sources.sha256``), and when they differ (or none is stored)
+removes numba's cache files of the directory first, so that everything compiles again.
 """
 
 from __future__ import annotations
@@ -27,12 +36,16 @@ try:
 except ImportError:  # not POSIX
     fcntl = None  # type: ignore[assignment]
 
-__all__ = ["guard", "lock_dir", "lock_path", "override"]
+__all__ = ["guard", "lock_dir", "lock_path", "override", "sources_hash", "STAMP_NAME"]
+
+#: The file in a cache directory that holds :func:`sources_hash` of the code cached there.
+STAMP_NAME = "uavplan-sources.sha256"
 
 #: The lock directory every guarded function uses instead of :func:`lock_dir`'s, when set
 #: (``tools.compile_note._compile_locks``, for its tests).
 override: str | None = None
 _dirs: dict[str, str] = {}
+_checked: set[str] = set()  # cache directories whose stamp this process has checked
 
 
 def lock_dir(cache_path: str) -> str:
@@ -69,6 +82,49 @@ def _cache_path(dispatcher) -> str:
         return os.path.dirname(os.path.abspath(dispatcher.py_func.__code__.co_filename))
 
 
+def sources_hash() -> str:
+    """SHA-256 of every source file of ``planners`` (names and bytes, in name order)."""
+    here = os.path.dirname(os.path.abspath(__file__))
+    h = hashlib.sha256()
+    for name in sorted(n for n in os.listdir(here) if n.endswith(".py")):
+        with open(os.path.join(here, name), "rb") as f:
+            h.update(name.encode() + b"\0" + f.read() + b"\0")
+    return h.hexdigest()
+
+
+def _check_sources(cache_path: str, locks: str) -> None:
+    """Remove numba's cache files in ``cache_path`` unless they were written from these sources (see the module)."""
+    if cache_path in _checked:
+        return
+    fd = os.open(os.path.join(locks, "sources.lock"), os.O_CREAT | os.O_RDWR, 0o600)
+    try:
+        fcntl.flock(fd, fcntl.LOCK_EX)
+        stamp = os.path.join(cache_path, STAMP_NAME)
+        want = sources_hash()
+        try:
+            with open(stamp) as f:
+                have = f.read().strip()
+        except OSError:
+            have = None
+        if have != want and os.path.isdir(cache_path):
+            for name in os.listdir(cache_path):
+                if name.endswith((".nbi", ".nbc")):
+                    try:
+                        os.remove(os.path.join(cache_path, name))
+                    except OSError:
+                        pass
+            try:
+                tmp = f"{stamp}.{os.getpid()}"
+                with open(tmp, "w") as f:
+                    f.write(want + "\n")
+                os.replace(tmp, stamp)
+            except OSError:  # a cache numba cannot write either: it compiles in memory, nothing to keep honest
+                pass
+        _checked.add(cache_path)
+    finally:
+        os.close(fd)
+
+
 def _locked_compile(dispatcher):
     from numba.core import sigutils
 
@@ -79,7 +135,9 @@ def _locked_compile(dispatcher):
         args, _ = sigutils.normalize_signature(sig)
         if tuple(args) in dispatcher.overloads:  # compiled or loaded here already
             return compile_(sig)
-        locks = override or lock_dir(_cache_path(dispatcher))
+        where = _cache_path(dispatcher)
+        _check_sources(where, lock_dir(where))
+        locks = override or lock_dir(where)
         fd = os.open(os.path.join(locks, f"{name}.lock"), os.O_CREAT | os.O_RDWR, 0o600)
         try:
             fcntl.flock(fd, fcntl.LOCK_EX)
