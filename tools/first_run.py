@@ -29,9 +29,10 @@ from .compile_note import shared_locks
 __all__ = ["interpreted", "first_plan", "start_compiler", "compiler_running", "shared_locks", "BUDGET_S", "MODE_VARIABLE"]
 
 #: Seconds of Python a first plan may take before it waits for the compiled kernels instead.
-#: The compiler has been busy meanwhile, so a plan over budget ends about BUDGET_S / 2 later
-#: than one that waited from the start (two CPUs): 50×50 to 200×200 random grids plan in
-#: 0.2-0.7 s of Python, a 1000×1000 one or an A* path of 1000 waypoints in over 10 s.
+#: A plan over budget ends about that much later than one that waited from the start
+#: (measured: a 1000×1000 grid, 16.6 s against 12.7 s): the compiler, at work meanwhile, is
+#: niced and compiles the search first, which the plan then waits for. Planned in Python,
+#: random grids of 100-400 cells a side took 2.4-4.8 s in all, recording included.
 BUDGET_S = 3.0
 #: ``UAVPLAN_FIRST_RUN=compile`` makes a first plan wait for numba, as before this module.
 MODE_VARIABLE = "UAVPLAN_FIRST_RUN"
