@@ -134,20 +134,27 @@ def cold_start(*, rounds: int = 1) -> dict:
     return out
 
 
-_COMPILER_RUNNING = "from tools.first_run import shared_locks, compiler_running; print(compiler_running(shared_locks()))"
+_COMPILER_LOCK = "from tools.first_run import compiler_lock, shared_locks; print(compiler_lock(shared_locks()))"
 
 
 def _background_done(env_extra: dict[str, str], first: dict, timeout: float = 600) -> float | None:
-    """Seconds from the start of the first plan (``first``, :func:`_timed`'s) until its background compiler is done."""
+    """Seconds from the start of the first plan (``first``, :func:`_timed`'s) until its background compiler is done.
+
+    The compiler's lock file is found once (a process with the plan's cache), then its lock
+    polled from here: no process started per poll beside the compiler being timed.
+    """
+    from tools.compile_note import _locked_elsewhere
+
     env = dict(os.environ)
     env["PYTHONPATH"] = str(ROOT) + (os.pathsep + env["PYTHONPATH"] if env.get("PYTHONPATH") else "")
     env.update(env_extra)
     t0 = time.perf_counter() - first.get("wall_s", 0.0)
+    lock = subprocess.run([sys.executable, "-c", _COMPILER_LOCK], env=env, capture_output=True, text=True,
+                          check=True).stdout.strip()
     while time.perf_counter() - t0 < timeout:
-        p = subprocess.run([sys.executable, "-c", _COMPILER_RUNNING], env=env, capture_output=True, text=True)
-        if p.stdout.strip() != "True":
+        if not _locked_elsewhere(lock):
             return time.perf_counter() - t0
-        time.sleep(0.25)
+        time.sleep(0.1)
     return None
 
 

@@ -129,7 +129,7 @@ def _locked_compile(dispatcher):
     from numba.core import sigutils
 
     compile_ = dispatcher.compile  # the bound method
-    name = f"{dispatcher.py_func.__module__}.{dispatcher.py_func.__qualname__}"
+    module, name = dispatcher.py_func.__module__, dispatcher.py_func.__qualname__
 
     def compile(sig):
         args, _ = sigutils.normalize_signature(sig)
@@ -138,7 +138,7 @@ def _locked_compile(dispatcher):
         where = _cache_path(dispatcher)
         _check_sources(where, lock_dir(where))
         locks = override or lock_dir(where)
-        fd = os.open(os.path.join(locks, f"{name}.lock"), os.O_CREAT | os.O_RDWR, 0o600)
+        fd = os.open(lock_path(locks, module, name), os.O_CREAT | os.O_RDWR, 0o600)
         try:
             fcntl.flock(fd, fcntl.LOCK_EX)
             return compile_(sig)  # loads the other process's work from the cache, or compiles and saves

@@ -10,8 +10,8 @@ same results bit for bit (``tests/tools/test_first_run.py`` compares runs of bot
 each other, field by field), while a compiler process of its own fills numba's cache for
 the next runs (:func:`start_compiler`). A plan that the Python has not finished after
 :data:`BUDGET_S` (a large map) stops there and waits for the compiled kernels instead, as
-without this module, taking its share of the compilation (:func:`tools.compile_note.prepare_plan_kernels`
-with the compiler as its child).
+without this module, taking its share of the compilation beside the background compiler
+(:func:`tools.compile_note.prepare_plan_kernels` with ``child=False``).
 """
 
 from __future__ import annotations
@@ -26,7 +26,7 @@ import warnings
 from . import compile_note as _note
 from .compile_note import shared_locks
 
-__all__ = ["interpreted", "first_plan", "start_compiler", "compiler_running", "shared_locks", "BUDGET_S", "MODE_VARIABLE"]
+__all__ = ["interpreted", "first_plan", "start_compiler", "compiler_running", "compiler_lock", "shared_locks", "BUDGET_S", "MODE_VARIABLE"]
 
 #: Seconds of Python a first plan may take before it waits for the compiled kernels instead.
 #: A plan over budget ends about that much later than one that waited from the start
@@ -154,13 +154,14 @@ def _budget(seconds: float):
         signal.signal(signal.SIGALRM, previous)
 
 
-def _compiler_lock(locks: str) -> str:
+def compiler_lock(locks: str) -> str:
+    """The file whose lock a background compiler holds while it runs (poll it with :func:`tools.compile_note._locked_elsewhere`)."""
     return os.path.join(locks, "compiler.lock")
 
 
 def compiler_running(locks: str) -> bool:
     """Whether a background compiler (:func:`start_compiler`) holds this cache's compiler lock now."""
-    return _note._locked_elsewhere(_compiler_lock(locks))
+    return _note._locked_elsewhere(compiler_lock(locks))
 
 
 def _compiler(locks: str, algorithm: str, risk: str) -> None:
@@ -174,7 +175,7 @@ def _compiler(locks: str, algorithm: str, risk: str) -> None:
     """
     import fcntl
 
-    fd = os.open(_compiler_lock(locks), os.O_CREAT | os.O_RDWR, 0o600)
+    fd = os.open(compiler_lock(locks), os.O_CREAT | os.O_RDWR, 0o600)
     try:
         fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
     except BlockingIOError:

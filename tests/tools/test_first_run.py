@@ -134,10 +134,10 @@ def test_a_plan_over_budget_is_made_again_on_compiled_kernels(monkeypatch, capsy
     assert difference(reference, compute(False)) is None
 
 
-def _locks_and_running(env: dict) -> bool:
-    code = "from tools.first_run import shared_locks, compiler_running; print(compiler_running(shared_locks()))"
+def _compiler_lock(env: dict) -> str:
+    code = "from tools.first_run import compiler_lock, shared_locks; print(compiler_lock(shared_locks()))"
     return subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True, env=env,
-                          timeout=120).stdout.strip() == "True"
+                          timeout=120).stdout.strip()
 
 
 def test_a_first_plan_runs_python_and_the_next_finds_the_cache_full(tmp_path):
@@ -163,10 +163,13 @@ def test_a_first_plan_runs_python_and_the_next_finds_the_cache_full(tmp_path):
     assert "runs the kernels' Python code" in first.stderr
     s1 = json.loads(first.stdout)
     assert s1["kernels"] == "python"
+    from tools.compile_note import _locked_elsewhere
+
+    lock = _compiler_lock(env)  # the compiler's, for this cache: polled from here
     deadline = time.monotonic() + 240
-    while _locks_and_running(env):
+    while _locked_elsewhere(lock):
         assert time.monotonic() < deadline, "the background compiler did not finish"
-        time.sleep(1.0)
+        time.sleep(0.2)
     second = plan(tmp_path / "b")
     assert second.returncode == 0, second.stderr
     assert second.stderr == ""
