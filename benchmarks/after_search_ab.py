@@ -44,6 +44,12 @@ def _same_float(a: float, b: float) -> bool:
     return (a == b and math.copysign(1.0, a) == math.copysign(1.0, b)) or (a != a and b != b)
 
 
+#: ``--clearance-tol``: the exact validator's clearances may differ by this much (absolute, or relative
+#: above 1 cell), counted in ``_CLEARANCE_DIFFS``; 0 (the default): bit for bit, like every other float.
+_CLEARANCE_TOL = [0.0]
+_CLEARANCE_DIFFS = [0, 0.0]  # how many differed, the largest difference
+
+
 def difference(a, b, where: str = "run", skip=("timing",)) -> str | None:
     """Where ``a`` and ``b`` (objects of the two trees) first differ, or None when they are equal."""
     if type(a).__qualname__ != type(b).__qualname__:
@@ -55,7 +61,13 @@ def difference(a, b, where: str = "run", skip=("timing",)) -> str | None:
             return f"{where}: writeable {a.flags.writeable} != {b.flags.writeable}"
         return None
     if isinstance(a, float):
-        return None if _same_float(a, b) else f"{where}: {a!r} != {b!r}"
+        if _same_float(a, b):
+            return None
+        if _CLEARANCE_TOL[0] > 0.0 and where.endswith(".clearance") and abs(a - b) <= _CLEARANCE_TOL[0] * max(1.0, abs(a)):
+            _CLEARANCE_DIFFS[0] += 1
+            _CLEARANCE_DIFFS[1] = max(_CLEARANCE_DIFFS[1], abs(a - b))
+            return None
+        return f"{where}: {a!r} != {b!r}"
     if isinstance(a, (tuple, list)):
         if len(a) != len(b):
             return f"{where}: length {len(a)} != {len(b)}"
@@ -125,7 +137,11 @@ def main(argv=None) -> int:
     ap.add_argument("--against", metavar="REV", default="main")
     ap.add_argument("--envs", type=int, default=100, help="environments per size (default 100: 300 runs)")
     ap.add_argument("--rounds", type=int, default=3, help="timed rounds after the identity check (0: none)")
+    ap.add_argument("--clearance-tol", type=float, default=0.0, metavar="TOL",
+                    help="let exact clearances differ by up to TOL cells (relative above 1 cell), counted; "
+                         "the archive messages are then not compared (they hold the clearances)")
     args = ap.parse_args(argv)
+    _CLEARANCE_TOL[0] = args.clearance_tol
     import planners
     import planners.campaign_items
     import planners.run
@@ -143,7 +159,8 @@ def main(argv=None) -> int:
         for it in its:
             runs = {k: m.campaign_items.compute_item(cfg[k], it) for k, m in trees.items()}
             a, b = runs[args.against], runs["this tree"]
-            d = difference(a, b, f"item {it.group}-{it.index}") or encoded_difference(a, b, old.__name__)
+            d = difference(a, b, f"item {it.group}-{it.index}") or \
+                (None if args.clearance_tol > 0 else encoded_difference(a, b, old.__name__))
             if d:
                 print(f"DIFFERENT: {d}")
                 return 1
@@ -152,8 +169,13 @@ def main(argv=None) -> int:
                 n_appr += len(rb.approaches)
                 if rb.search.found:
                     inputs.append((it, ra.env, rb.env, rb.search.path))
-        print(f"identity: {n_runs} runs, {n_appr} approaches of {len(its)} items equal field by field, and their "
-              f"archive messages byte for byte but /run/timing ({args.against} against this tree)")
+        if args.clearance_tol > 0:
+            print(f"identity: {n_runs} runs, {n_appr} approaches of {len(its)} items equal field by field but "
+                  f"{_CLEARANCE_DIFFS[0]} clearances, which differ by at most {_CLEARANCE_DIFFS[1]:.3g} cells "
+                  f"(--clearance-tol {args.clearance_tol:g}); archive messages not compared")
+        else:
+            print(f"identity: {n_runs} runs, {n_appr} approaches of {len(its)} items equal field by field, and their "
+                  f"archive messages byte for byte but /run/timing ({args.against} against this tree)")
         if args.rounds == 0:
             return 0
         load0 = os.getloadavg()[0]

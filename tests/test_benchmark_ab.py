@@ -46,3 +46,29 @@ def test_signed_zeros_differ_nans_do_not_and_flags_count():
     assert difference(x, y) is None
     assert difference(x, y.astype(np.float32)) is not None
     assert difference((x,), (x, x)) is not None
+
+
+def test_a_clearance_tolerance_lets_clearances_alone_differ_and_counts_them(monkeypatch):
+    import benchmarks.after_search_ab as ab
+
+    a = _run()
+    rec = a.approaches[2]
+    key = ("exact", True)
+    v = rec.verdicts[key]
+
+    def with_verdict(**kw):
+        changed = dataclasses.replace(rec, verdicts={**rec.verdicts, key: dataclasses.replace(v, **kw)})
+        return dataclasses.replace(a, approaches=(*a.approaches[:2], changed, *a.approaches[3:]))
+
+    monkeypatch.setattr(ab, "_CLEARANCE_TOL", [1e-12])
+    monkeypatch.setattr(ab, "_CLEARANCE_DIFFS", [0, 0.0])
+    assert difference(a, with_verdict(clearance=v.clearance + 5e-13)) is None
+    assert ab._CLEARANCE_DIFFS[0] == 1 and 4e-13 < ab._CLEARANCE_DIFFS[1] < 6e-13
+    d = difference(a, with_verdict(clearance=v.clearance + 1e-9))  # beyond the tolerance
+    assert d is not None and d.endswith(".clearance: " + f"{v.clearance!r} != {v.clearance + 1e-9!r}")
+    d = difference(a, with_verdict(ok=not v.ok))  # any other field still bit for bit
+    assert d is not None and "verdicts[('exact', True)].ok" in d
+    # no other float may differ under the tolerance
+    m = dataclasses.replace(rec.metrics, length=float(np.nextafter(rec.metrics.length, np.inf)))
+    b = dataclasses.replace(a, approaches=(*a.approaches[:2], dataclasses.replace(rec, metrics=m), *a.approaches[3:]))
+    assert "metrics.length" in difference(a, b)

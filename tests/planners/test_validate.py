@@ -397,3 +397,37 @@ def test_monotone_splits_are_the_sorted_turning_points():
         got = _monotone_splits(bx, by, cx, cy, np.empty(4))
         assert got.tolist() == sorted(want)
     assert seen_both_orders == {True, False}  # both turning points inside, in either order
+
+
+def test_cubic_roots_find_every_root_in_the_interval_on_random_and_near_double_cubics():
+    """The exact clearance's corner distances rest on _cubic_roots (safeguarded Newton on monotone
+    brackets): every real root in [lo, hi] found — against the roots a cubic was built from (two
+    of them 1e-6..1e-2 apart: a near-tangent corner), or numpy's companion-matrix roots of random
+    cubics — and every root found is one (its residual at rounding level)."""
+    from planners.validate import _cubic_roots
+
+    rng = np.random.default_rng(7)
+    out = np.empty(3)
+    checked = 0
+    for k in range(3000):
+        if k % 3 == 0:  # (t - r)(t - r - d)(t - s), scaled
+            r, d, s = rng.uniform(0.05, 0.9), 10.0 ** rng.uniform(-6, -2), rng.uniform(-3, 3)
+            c = rng.uniform(0.1, 10.0) * np.poly([r, r + d, s])
+            known, tol = [z for z in (r, r + d, s) if 1e-6 < z < 1 - 1e-6], 1e-8
+        else:
+            c = rng.normal(size=4) * 10.0 ** rng.uniform(-2, 2, size=4)
+            c[0] = abs(c[0])
+            z = np.roots(c)
+            known, tol = [w.real for w in z if abs(w.imag) < 1e-12 and 1e-6 < w.real < 1 - 1e-6], 1e-7
+            if len(known) > 1 and np.min(np.diff(sorted(known))) < 1e-3:
+                continue  # numpy's own roots are not accurate enough to judge by
+        n = _cubic_roots(c[0], c[1], c[2], c[3], 0.0, 1.0, out)
+        got = list(out[:n])
+        for w in known:
+            assert got and min(abs(g - w) for g in got) < tol, (c, known, got)
+            checked += 1
+        scale = abs(c[0]) + abs(c[1]) + abs(c[2]) + abs(c[3])
+        for g in got:
+            assert 0.0 <= g <= 1.0
+            assert abs(((c[0] * g + c[1]) * g + c[2]) * g + c[3]) <= 1e-11 * scale, (c, g)
+    assert checked > 1500
