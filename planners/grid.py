@@ -36,6 +36,11 @@ __all__ = [
 
 FREE, SAFE, RISKY, BLOCKED, BUFFER = 0, 1, 2, 3, 4
 CLASS_NAMES = ("free", "safe", "risky", "blocked", "buffer")
+#: The classes forbidden to a trajectory, as bit masks over the class codes (bit ``c`` set: class ``c``
+#: is forbidden): with the safety feature blocked ∪ buffer, without it blocked alone — what
+#: :meth:`Environment.forbidden` gives, for the validator kernels that read ``classes`` itself
+#: (``(bits >> c) & 1``) instead of a raster made per environment and safety setting.
+FORBIDDEN_BITS = {True: 1 << BLOCKED | 1 << BUFFER, False: 1 << BLOCKED}
 
 DEFAULT_ALTITUDE = 60
 #: Fraction of cells that carry an obstacle (a non-zero elevation) in random grids.

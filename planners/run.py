@@ -225,15 +225,12 @@ def warm_steps() -> list[tuple[str, str, Any]]:
     and clearance) compiles last, once its parts are cached.
     """
     from .bezier import _NO_FRACTIONS, _NO_PIECES, _sample_kernel
-    from .validate import _NO_JUDGED, CONTACT_TOLERANCE, _clearance_of, _contact_kernel, _sample_classes
+    from .validate import _BITS_N, _BITS_S, _NO_JUDGED, CONTACT_TOLERANCE, _clearance_of, _contact_kernel, _sample_classes
 
     env, path, work = _warm_work()
 
     def traj() -> Trajectory:
         return _smooth(work, "bezier4", None)
-
-    def forb(safety: bool) -> np.ndarray:
-        return work.exact.forbidden(safety=safety)
 
     def classes() -> Any:
         t = traj()
@@ -245,9 +242,10 @@ def warm_steps() -> list[tuple[str, str, Any]]:
     return [
         ("planners.bezier", "_construct_kernel", traj),
         ("planners.metrics", "_metrics_kernel", lambda: work.metrics(traj())),
-        ("planners.validate", "_clearance_of", lambda: _clearance_of(traj()._power, forb(True), 0, 1, np.inf)),
+        ("planners.validate", "_clearance_of",
+         lambda: _clearance_of(traj()._power, env.classes, _BITS_S, 0, 1, np.inf)),
         ("planners.validate", "_contact_kernel",
-         lambda: _contact_kernel(traj()._power, forb(True), forb(False), 0, 0, CONTACT_TOLERANCE)),
+         lambda: _contact_kernel(traj()._power, env.classes, _BITS_S, _BITS_N, 0, 0, CONTACT_TOLERANCE)),
         ("planners.bezier", "_sample_kernel", lambda: traj().sample()),
         ("planners.validate", "_sample_classes", classes),
         ("planners.validate", "_judge_kernel", lambda: work.rounding(traj())),

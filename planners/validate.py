@@ -41,7 +41,7 @@ import shapely
 
 from .arrays import ValueEq, readonly
 from .bezier import Trajectory, _point, _sample_kernel
-from .grid import BLOCKED, BUFFER, CLASS_NAMES, Environment
+from .grid import BLOCKED, BUFFER, CLASS_NAMES, FORBIDDEN_BITS, Environment
 
 __all__ = [
     "POINT_CLASSES",
@@ -64,6 +64,9 @@ OK, BUFFER_HIT, BLOCKED_HIT, OUTSIDE = 0, 1, 2, 3
 CONTACT_TOLERANCE = 1e-9
 #: Chord error bound of the flattening used by the shapely cross-check of the clearance (cells).
 CLEARANCE_TOLERANCE = 1e-4
+#: :data:`planners.grid.FORBIDDEN_BITS` with and without the safety feature, as the kernels take them
+#: (int64 values: a literal would compile second versions of the callees).
+_BITS_S, _BITS_N = np.int64(FORBIDDEN_BITS[True]), np.int64(FORBIDDEN_BITS[False])
 
 _NAN = float("nan")
 _EMPTY2 = np.zeros((0, 2), dtype=np.float64)
@@ -295,12 +298,14 @@ def _column_rows(ax, ay, bx, by, cx, cy, s0, s1, col, pad, h):
 
 
 @numba.njit(cache=True, no_cfunc_wrapper=True)
-def _contact_kernel(power: np.ndarray, forb: np.ndarray, sub: np.ndarray, lo: int, hi: int, eps: float):
+def _contact_kernel(power: np.ndarray, cells: np.ndarray, bits: int, sub_bits: int, lo: int, hi: int, eps: float):
     """Raw (piece, t_start, t_end) contact intervals of the pieces outside ``[lo, hi)`` (all of them
-    for an empty range) with the forbidden region ``forb`` and, in the same pass, with ``sub`` ⊆
-    ``forb`` (each in the order a pass over that raster alone would find them): ``(raw, raw_sub)``.
+    for an empty range) with the forbidden region — the cells whose value ``c`` has bit ``c`` of
+    ``bits`` set (``cells`` an environment's classes and :data:`planners.grid.FORBIDDEN_BITS`, or
+    a 0/1 raster and ``2``) — and, in the same pass, with the region of ``sub_bits`` ⊆ it (each in
+    the order a pass over that region alone would find them): ``(raw, raw_sub)``.
     A piece's intervals are its own: the judge kernel copies those of pieces another curve shares."""
-    h, w = forb.shape
+    h, w = cells.shape
     buf = np.empty((16, 3))
     bsub = np.empty((16, 3))
     n = np.int64(0)  # not the literal 0, which would compile a second _push
@@ -335,12 +340,13 @@ def _contact_kernel(power: np.ndarray, forb: np.ndarray, sub: np.ndarray, lo: in
             for col in range(c_lo, c_hi + 1):
                 ok, ta, tb, r_lo, r_hi = _column_rows(ax, ay, bx, by, cx, cy, s0, s1, col, eps, h)
                 for row in range(r_lo, r_hi + 1):
-                    if forb[row, col]:
+                    c = cells[row, col]
+                    if (bits >> c) & 1:
                         ok2, tc, td = _preimage(ay, by, cy, ta, tb, row - 0.5 - eps, row + 0.5 + eps)
                         if ok2:
                             buf = _push(buf, n, p, tc, td)
                             n += 1
-                            if sub[row, col]:
+                            if (sub_bits >> c) & 1:
                                 bsub = _push(bsub, m, p, tc, td)
                                 m += 1
     return buf[:n], bsub[:m]
@@ -481,11 +487,11 @@ def _splice(iv: np.ndarray, dex: np.ndarray, start: int, count: int, lo: int, hi
 
 
 @numba.njit(cache=True, no_cfunc_wrapper=True)
-def _judge_kernel(ctrl: np.ndarray, deg: np.ndarray, power: np.ndarray, classes: np.ndarray, forb: np.ndarray,
-                  sub: np.ndarray, lo: int, hi: int, dlo: int, dfl: np.ndarray, didx: np.ndarray, dcls: np.ndarray,
+def _judge_kernel(ctrl: np.ndarray, deg: np.ndarray, power: np.ndarray, classes: np.ndarray, lo: int, hi: int, dlo: int, dfl: np.ndarray, didx: np.ndarray, dcls: np.ndarray,
                   dex: np.ndarray, dcs: int, dcn: int, dclear_s: float, dclear_n: float, eps: float):
     """A curve's samples and all four verdicts' arrays in one call: the rounding and the exact
-    validator, each with the safety feature (forbidden ``forb``) and without (``sub``).
+    validator, each with the safety feature and without (the forbidden classes of
+    :data:`planners.grid.FORBIDDEN_BITS`, read from ``classes``: no raster per setting to make).
 
     Returns ``(samples, piece, classes, floats, bad_with, bad_without, c_with, c_without,
     clear_with, clear_without, run_with, run_without)``: ``samples`` and ``piece`` as
@@ -508,7 +514,7 @@ def _judge_kernel(ctrl: np.ndarray, deg: np.ndarray, power: np.ndarray, classes:
     c_lo, c_hi = (lo, hi) if dlo >= 0 else (zero, zero)  # the pieces copied
     fl, idx, k0, k1, kd = _sample_kernel(ctrl, deg, power, c_lo, c_hi, dlo, dfl, didx)
     cls, bad_with, bad_without = _sample_classes(fl, n, idx.shape[0], classes, k0, k1, dcls, kd)
-    raw_s, raw_n = _contact_kernel(power, forb, sub, c_lo, c_hi, eps)
+    raw_s, raw_n = _contact_kernel(power, classes, _BITS_S, _BITS_N, c_lo, c_hi, eps)
     iv_s, iv_n = _merge(raw_s), _merge(raw_n)
     if c_lo < c_hi:
         iv_s = _splice(iv_s, dex, zero, dcs, lo, hi, dlo)
@@ -524,12 +530,12 @@ def _judge_kernel(ctrl: np.ndarray, deg: np.ndarray, power: np.ndarray, classes:
     clear_s = clear_n = 0.0
     if cs == 0:
         if run_s != run_s:
-            run_s = _clearance_of(power, forb, lo, hi, np.inf)
-        clear_s = _clearance_of(power, forb, hi, n, _clearance_of(power, forb, zero, lo, run_s))
+            run_s = _clearance_of(power, classes, _BITS_S, lo, hi, np.inf)
+        clear_s = _clearance_of(power, classes, _BITS_S, hi, n, _clearance_of(power, classes, _BITS_S, zero, lo, run_s))
     if cn == 0:
         if run_n != run_n:
-            run_n = _clearance_of(power, sub, lo, hi, np.inf)
-        clear_n = _clearance_of(power, sub, hi, n, _clearance_of(power, sub, zero, lo, run_n))
+            run_n = _clearance_of(power, classes, _BITS_N, lo, hi, np.inf)
+        clear_n = _clearance_of(power, classes, _BITS_N, hi, n, _clearance_of(power, classes, _BITS_N, zero, lo, run_n))
     return fl, idx, cls, out, bad_with, bad_without, cs, cn, clear_s, clear_n, run_s, run_n
 
 
@@ -693,13 +699,15 @@ def _part_square_dist(ax, ay, bx, by, cx, cy, s0, s1, col, row, roots) -> float:
 
 @numba.njit(cache=True, no_cfunc_wrapper=True)
 def _clearance_kernel(power: np.ndarray, forb: np.ndarray) -> float:
-    """Exact minimum distance from all pieces to the forbidden squares and the map's outside."""
-    return _clearance_of(power, forb, np.int64(0), power.shape[0], np.inf)
+    """Exact minimum distance from all pieces to the forbidden squares (a 0/1 raster) and the map's outside."""
+    return _clearance_of(power, forb, np.int64(2), np.int64(0), power.shape[0], np.inf)
 
 
 @numba.njit(cache=True, no_cfunc_wrapper=True)
-def _clearance_of(power: np.ndarray, forb: np.ndarray, lo: int, hi: int, best: float) -> float:
-    """:func:`_clearance_kernel` of the pieces ``[lo, hi)``, or ``best`` if less (0.0 if not positive).
+def _clearance_of(power: np.ndarray, cells: np.ndarray, bits: int, lo: int, hi: int, best: float) -> float:
+    """:func:`_clearance_kernel` of the pieces ``[lo, hi)``, or ``best`` if less (0.0 if not positive);
+    the forbidden squares those of the cells whose value ``c`` has bit ``c`` of ``bits`` set
+    (classes and :data:`planners.grid.FORBIDDEN_BITS`, or a 0/1 raster and ``2``: :func:`_contact_kernel`).
 
     The clearance is the least of values each of which is one monotone part's own (its
     distance to a square or to the outside); the pruning only skips values above the least
@@ -712,7 +720,7 @@ def _clearance_of(power: np.ndarray, forb: np.ndarray, lo: int, hi: int, best: f
         return 0.0
     if hi <= lo:
         return best
-    h, w = forb.shape
+    h, w = cells.shape
     roots = np.empty(3)
     splits = np.empty(4)
     parts = np.empty(((hi - lo) * 3, 3))
@@ -753,7 +761,7 @@ def _clearance_of(power: np.ndarray, forb: np.ndarray, lo: int, hi: int, best: f
             c0, r0 = int(np.floor(x + 0.5)), int(np.floor(y + 0.5))
             for row in range(max(r0 - k, 0), min(r0 + k + 1, h)):
                 for col in range(max(c0 - k, 0), min(c0 + k + 1, w)):
-                    if forb[row, col]:
+                    if (bits >> cells[row, col]) & 1:
                         d = _box_dist(x, y, col, row)
                         if d < best:
                             best = d
@@ -783,7 +791,7 @@ def _clearance_of(power: np.ndarray, forb: np.ndarray, lo: int, hi: int, best: f
             r_lo, r_hi = _columns(y0, y1, r, h)  # the rows of the box: those of every column's visit
             for col in range(c_lo, c_hi + 1):
                 for row in range(r_lo, r_hi + 1):
-                    if not forb[row, col]:
+                    if not (bits >> cells[row, col]) & 1:
                         continue
                     gx = max(0.0, max((col - 0.5) - xmax, xmin - (col + 0.5)))
                     gy = max(0.0, max((row - 0.5) - ymax, ymin - (row + 0.5)))
@@ -848,7 +856,6 @@ class ExactValidator:
         self._tree: dict[bool, tuple[shapely.STRtree, np.ndarray]] = {}
         self._region: dict[bool, shapely.Geometry] = {}
         self._last: tuple[Trajectory, tuple[Verdict, Verdict]] | None = None
-        self._rasters: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None  # what _judge_kernel reads
 
     def forbidden(self, *, safety: bool) -> np.ndarray:
         """uint8 raster [y, x] of forbidden cells (1) for this safety setting."""
@@ -888,8 +895,7 @@ class ExactValidator:
 
     def contact_intervals(self, traj: Trajectory, *, safety: bool = True) -> np.ndarray:
         """c×3 ``(piece, t_start, t_end)`` where the curve meets the closed forbidden region."""
-        raw = _contact_kernel(traj.coefficients, self.forbidden(safety=True), self.forbidden(safety=False), 0, 0,
-                              CONTACT_TOLERANCE)
+        raw = _contact_kernel(traj.coefficients, self.env.classes, _BITS_S, _BITS_N, 0, 0, CONTACT_TOLERANCE)
         return _merge(raw[0 if safety else 1])
 
     def clearance(self, traj: Trajectory, *, safety: bool = True) -> float:
@@ -900,7 +906,8 @@ class ExactValidator:
         (end points, and the cubic (P(t) - corner)·P'(t) = 0 for the corners); 0.0 when
         the curve meets the region.
         """
-        return float(_clearance_kernel(traj.coefficients, self.forbidden(safety=safety)))
+        return float(_clearance_of(traj.coefficients, self.env.classes, FORBIDDEN_BITS[bool(safety)], 0,
+                                   traj.n_pieces, np.inf))
 
     def clearance_flattened(self, traj: Trajectory, *, safety: bool = True) -> float:
         """Cross-check of :meth:`clearance` with shapely: distance from the curve flattened
@@ -949,11 +956,8 @@ def _judge(ev: ExactValidator, traj: Trajectory, lo: int = 0, hi: int = 0, judge
     ``judged`` (such a tuple, its ``lo`` where they start there), whose results for them are
     taken (:func:`_judge_kernel`); without it, the clearance of ``[lo, hi)`` is measured apart,
     for a curve that shares them to take."""
-    rasters = ev._rasters
-    if rasters is None:
-        rasters = ev._rasters = (ev.env.classes, ev.forbidden(safety=True), ev.forbidden(safety=False))
     fl, idx, cls, ex, bad_with, bad_without, cs, cn, clear_s, clear_n, run_s, run_n = _judge_kernel(
-        traj._ctrl, traj._deg, traj._power, *rasters, lo, hi,  # type: ignore[attr-defined]
+        traj._ctrl, traj._deg, traj._power, ev.env.classes, lo, hi,  # type: ignore[attr-defined]
         *(judged if judged is not None else _NO_JUDGED), CONTACT_TOLERANCE)
     for a in (fl, idx, cls, ex):  # what a curve sharing pieces with this one takes: read-only, as _NO_JUDGED
         a.setflags(write=False)

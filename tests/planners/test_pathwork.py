@@ -313,8 +313,8 @@ def test_clearance_taken_in_runs_of_pieces_is_the_clearance_of_all():
         coef = np.concatenate([_random_curve(rng, 5.0, 11.0) for _ in range(2)])
         whole = _clearance_kernel(coef, forb)
         for lo, hi in ((0, 6), (1, 5), (2, 4), (3, 3), (0, 1), (5, 6)):
-            run = _clearance_of(coef, forb, lo, hi, math.inf)
-            got = _clearance_of(coef, forb, hi, 6, _clearance_of(coef, forb, 0, lo, run))
+            run = _clearance_of(coef, forb, 2, lo, hi, math.inf)  # bits 2: the raster's 1s are forbidden
+            got = _clearance_of(coef, forb, 2, hi, 6, _clearance_of(coef, forb, 2, 0, lo, run))
             assert struct.pack("<d", got) == struct.pack("<d", whole), (lo, hi)
             split += 0.0 < got < run
     assert split > 50  # the other pieces were nearer than the run: the bound did not end the search

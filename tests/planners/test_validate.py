@@ -431,3 +431,28 @@ def test_cubic_roots_find_every_root_in_the_interval_on_random_and_near_double_c
             assert 0.0 <= g <= 1.0
             assert abs(((c[0] * g + c[1]) * g + c[2]) * g + c[3]) <= 1e-11 * scale, (c, g)
     assert checked > 1500
+
+
+@pytest.mark.parametrize("safety", [True, False])
+def test_the_kernels_forbidden_bits_are_environment_forbidden(safety):
+    """The validator kernels read an environment's classes through FORBIDDEN_BITS instead of its
+    forbidden raster: every class code must be forbidden exactly when Environment.forbidden says so,
+    and a curve's exact verdicts must equal those against that raster (the 0/1 raster path)."""
+    from planners.grid import CLASS_NAMES, FORBIDDEN_BITS
+    from planners.validate import _clearance_kernel, _clearance_of
+
+    rng = np.random.default_rng(3)
+    elev = np.where(rng.random((24, 31)) < 0.03, rng.integers(1, 101, size=(24, 31)), 0)
+    env = Environment(elev, altitude=60, buffer=1)
+    codes = np.unique(env.classes)
+    assert len(codes) == len(CLASS_NAMES)  # every class occurs, so the mask below checks them all
+    bits = FORBIDDEN_BITS[safety]
+    np.testing.assert_array_equal((bits >> env.classes.astype(np.int64)) & 1, env.forbidden(safety=safety))
+    raster = ExactValidator(env).forbidden(safety=safety)
+    positive = 0
+    for _ in range(40):
+        traj = smooth(np.column_stack([rng.integers(0, 31, 3), rng.integers(0, 24, 3)]), "bezier2")
+        got = _clearance_of(traj.coefficients, env.classes, bits, 0, traj.n_pieces, math.inf)
+        assert got == _clearance_kernel(traj.coefficients, raster)
+        positive += got > 0
+    assert positive >= 5  # free curves, whose clearance is a distance to the nearest forbidden square
