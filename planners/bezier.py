@@ -612,17 +612,17 @@ class Trajectory(_LazyPieces, ValueEq):
         cached = self._samples  # type: ignore[attr-defined]
         if cached is None:
             fl, idx = _sample_kernel(self._ctrl, self._deg, self._power, 0, 0, 0, _NO_FRACTIONS, _NO_PIECES)[:2]  # type: ignore[attr-defined]
+            fl.setflags(write=False)
+            idx.setflags(write=False)
             self._adopt_samples(fl, idx)
             cached = self._samples  # type: ignore[attr-defined]
         return cached
 
     def _adopt_samples(self, fl: np.ndarray, idx: np.ndarray) -> np.ndarray:
-        """Keep :func:`_sample_kernel`'s output ``(fl, idx)`` as the samples unless sampled already
-        (then the same values); the sample points."""
+        """Keep :func:`_sample_kernel`'s output ``(fl, idx)``, read-only (the caller's to make so), as
+        the samples unless sampled already (then the same values); the sample points."""
         d = self.__dict__
         if d["_samples"] is None:
-            fl.setflags(write=False)
-            idx.setflags(write=False)
             n, m = len(self._deg), len(idx)  # type: ignore[attr-defined]
             pts = fl[n:n + 2 * m].reshape(m, 2)
             d["_samples"] = (pts, idx, fl[n + 2 * m:])

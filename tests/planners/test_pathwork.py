@@ -548,3 +548,25 @@ def test_adaptive_approaches_share_iteration_zero_only_when_it_is_the_same():
         alone = smooth(np.array(run.search.path), traj.approach, env=run.env, driver=traj.driver)
         assert traj.history == alone.history
         assert traj.history[0].pieces is b4.trajectory.pieces and traj.history[0].tightened.tolist() == []
+
+
+def test_samples_verdicts_and_metrics_arrays_are_read_only_however_they_were_made():
+    """The samples (points, pieces, parameters, arc lengths) reach a trajectory two ways — sampled
+    on their own, or adopted from the judge kernel's output — and both must leave them read-only,
+    as every verdict's and metrics' array."""
+    env = Environment.from_ascii("......\n.#....\n....#.\n......")
+    path = [[0, 0], [5, 0], [5, 3], [0, 3]]
+    alone = smooth(path, "bezier2")
+    work = PathWork(env, path)
+    judged = smooth(path, "bezier2", work=work)
+    verdicts = work.rounding(judged) + work.exact_verdicts(judged)
+    arrays = [alone.sample(), *alone.sample_params(), alone.arc_lengths(),
+              judged.sample(), *judged.sample_params(), judged.arc_lengths()]
+    for v in verdicts:
+        arrays += [v.points, v.point_classes, v.contacts, v.contact_intervals]
+    m = work.metrics(judged)
+    arrays += [m.joint_gap, m.joint_tangent_jump, m.joint_speed_ratio, m.joint_curvature_jump]
+    assert np.array_equal(alone.sample(), judged.sample())
+    assert all(not a.flags.writeable for a in arrays)
+    with pytest.raises(ValueError):
+        judged.sample()[0, 0] = 1.0
