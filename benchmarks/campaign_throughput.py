@@ -1,5 +1,6 @@
 """The default campaign's throughput (issue targets: 3 x 1000 environments in under 2 minutes; with its report
-in at most 15 s; report, diff and recheck's summary in at most 3 s each).
+in at most 15 s; report, diff and recheck's summary in at most 3 s each; the work after the search at most 3x
+the search, summed from the archive's ``/run/timing``: :func:`after_search_ratio`).
 
 Runs the real ``uavplan campaign`` (its report included) with the paper's defaults (or ``--envs N``)
 into a temporary archive using every core, watching the peak memory of the campaign process and its
@@ -196,22 +197,29 @@ CACHE_LOAD_S = 0.010
 
 
 def after_search_ratio(timings: list[dict[str, float]]) -> None:
-    """Print the summed after-search phases over the summed search time, against issue #11's 3x:
-    over the search kernel (``search_s``) and over the ``plan()`` call (``search_wall_s``), for
-    every run and for the runs that did not load compiled code (whose times are not steady)."""
+    """Print the summed after-search phases over the summed search time, against issue #11's 3x.
+
+    The issue's measure is over ``search_wall_s``, the ``plan()`` call: when it was filed this
+    benchmark printed that one search column (``search_wall``, as the table above still does), and
+    its 47x was read from it. The runs that loaded numba's cache (each worker's first plan) are left
+    out, since their ``search_wall_s`` is a load, not a search. Over ``search_s``, the search kernel
+    alone (without ``plan()``'s checks of its inputs and its result record), the ratio is printed
+    for reference: a stricter figure than the issue's."""
     runs = [t for t in timings if "search_s" in t]
     steady = [t for t in runs if t["search_wall_s"] - t["search_s"] < CACHE_LOAD_S]
     for name, sel in (("all runs", runs), (f"steady ({len(runs) - len(steady)} cache-loading runs left out)", steady)):
         after = sum(t.get(k, 0.0) for t in sel for k in AFTER_SEARCH)
-        for denom in ("search_s", "search_wall_s"):
+        for denom in ("search_wall_s", "search_s"):
             search = sum(t[denom] for t in sel)
             ratio = after / search if search > 0 else float("inf")
             if sel is runs:  # each worker's first plan() loads numba's cache: not a search time
                 judged = "for reference only: the cache loads inflate search_wall_s"
+            elif denom == "search_s":
+                judged = "for reference: the search kernel alone, stricter than the issue's measure"
             else:
-                judged = f"target <= {AFTER_SEARCH_TARGET:.0f}x: {'PASS' if ratio <= AFTER_SEARCH_TARGET else 'MISS'}"
+                judged = f"issue #11's measure, target <= {AFTER_SEARCH_TARGET:.0f}x: " \
+                         f"{'PASS' if ratio <= AFTER_SEARCH_TARGET else 'MISS'}"
             print(f"after search / {denom}, {name}: {after:.3f} s / {search:.3f} s = {ratio:.2f}x ({judged})")
-
 
 if __name__ == "__main__":
     raise SystemExit(main())
