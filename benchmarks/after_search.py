@@ -6,9 +6,9 @@ The default campaign's items (``CampaignConfig(envs=N)``, sizes 30/50/100, every
 run through :func:`planners.campaign_items.compute_item`, the very function a campaign worker
 calls, ``--rounds`` times after a warm-up round (so no run loads compiled code: every run is
 steady). Printed: the summed after-search phases over the summed search time, both denominators
-(``search_wall_s``, the ``plan()`` call: the issue's measure, see
-:func:`benchmarks.campaign_throughput.after_search_ratio`; and ``search_s``, the search kernel alone, for
-reference), per round and their median, against the issue's 3x and this round's 2.5x goal; the per-size means of the
+(``search_s``, the search kernel: the issue's measure, see
+:func:`benchmarks.campaign_throughput.after_search_ratio`; and ``search_wall_s``, the ``plan()`` call),
+per round and their median, against the issue's 3x and this round's 2.5x goal; the per-size means of the
 phases; the load, since the machine may be shared (the ratio is of times measured alike, in the
 same process, so it moves less than the absolute figures).
 
@@ -73,11 +73,10 @@ def main(argv=None) -> int:
         print(f"{g:>8} {len(d['search_s']):>5} " + " ".join(f"{1e3 * np.mean(d[p]):12.3f}" for p in (*PHASES, "search_s")))
     for denom, vals in ratios.items():
         med = float(np.median(vals))
-        if denom == "search_s":  # see benchmarks.campaign_throughput.after_search_ratio
-            verdict = "for reference: the search kernel alone, stricter than issue #11's measure"
-        else:
-            verdict = f"target <= {AFTER_SEARCH_TARGET:.0f}x: {'PASS' if med <= AFTER_SEARCH_TARGET else 'MISS'}; " \
-                      f"goal <= {GOAL}x: {'PASS' if med <= GOAL else 'MISS'}"
+        verdict = f"target <= {AFTER_SEARCH_TARGET:.0f}x: {'PASS' if med <= AFTER_SEARCH_TARGET else 'MISS'}; " \
+                  f"goal <= {GOAL}x: {'PASS' if med <= GOAL else 'MISS'}"
+        # which denominator is the issue's: benchmarks.campaign_throughput.after_search_ratio
+        verdict += "; issue #11's measure" if denom == "search_s" else "; a lesser figure than the issue's"
         print(f"after search / {denom}, median of {len(vals)} rounds: {med:.2f}x "
               f"(range {min(vals):.2f}-{max(vals):.2f}; {verdict})")
     return 0

@@ -199,26 +199,27 @@ CACHE_LOAD_S = 0.010
 def after_search_ratio(timings: list[dict[str, float]]) -> None:
     """Print the summed after-search phases over the summed search time, against issue #11's 3x.
 
-    The issue's measure is over ``search_wall_s``, the ``plan()`` call: when it was filed this
-    benchmark printed that one search column (``search_wall``, as the table above still does), and
-    its 47x was read from it. The runs that loaded numba's cache (each worker's first plan) are left
-    out, since their ``search_wall_s`` is a load, not a search. Over ``search_s``, the search kernel
-    alone (without ``plan()``'s checks of its inputs and its result record), the ratio is printed
-    for reference: a stricter figure than the issue's."""
+    The issue's measure is over ``search_s``, the search kernel's own time (``runtime_s``): its 47x
+    was read from the archive of a 180-run, one-worker campaign, and that campaign, re-run with the
+    code of then (afc59c1, on this machine), gives 50-54x over ``search_s`` and 37-39x over
+    ``search_wall_s`` (3.3-3.7x with each worker's cache-loading first plan). The ratio over
+    ``search_wall_s``, the ``plan()`` call (its checks and result record too), is printed as well,
+    a lesser figure. The runs that loaded numba's cache (each worker's first plan) are left out of
+    the steady figures: their ``search_wall_s`` is a load, not a search."""
     runs = [t for t in timings if "search_s" in t]
     steady = [t for t in runs if t["search_wall_s"] - t["search_s"] < CACHE_LOAD_S]
     for name, sel in (("all runs", runs), (f"steady ({len(runs) - len(steady)} cache-loading runs left out)", steady)):
         after = sum(t.get(k, 0.0) for t in sel for k in AFTER_SEARCH)
-        for denom in ("search_wall_s", "search_s"):
+        for denom in ("search_s", "search_wall_s"):
             search = sum(t[denom] for t in sel)
             ratio = after / search if search > 0 else float("inf")
+            verdict = f"target <= {AFTER_SEARCH_TARGET:.0f}x: {'PASS' if ratio <= AFTER_SEARCH_TARGET else 'MISS'}"
             if sel is runs:  # each worker's first plan() loads numba's cache: not a search time
                 judged = "for reference only: the cache loads inflate search_wall_s"
             elif denom == "search_s":
-                judged = "for reference: the search kernel alone, stricter than the issue's measure"
+                judged = f"issue #11's measure, {verdict}"
             else:
-                judged = f"issue #11's measure, target <= {AFTER_SEARCH_TARGET:.0f}x: " \
-                         f"{'PASS' if ratio <= AFTER_SEARCH_TARGET else 'MISS'}"
+                judged = f"the plan() call, a lesser figure than the issue's: {verdict}"
             print(f"after search / {denom}, {name}: {after:.3f} s / {search:.3f} s = {ratio:.2f}x ({judged})")
 
 if __name__ == "__main__":
