@@ -103,12 +103,13 @@ out["approach"] = {}
 for module, name in note.APPROACH_KERNELS:
     st = getattr(importlib.import_module(module), name).stats
     out["approach"][f"{module}.{name}"] = [sum(st.cache_hits.values()), sum(st.cache_misses.values())]
-for algorithm in ("a_star", "basic_theta_star", "lazy_theta_star", "phi_star"):
-    for risk in ("node", "segment"):
-        for trace in (False, True):
-            plan(env, (5, 5), (45, 45), algorithm=algorithm, risk=risk, trace=trace)
-for trace in (False, True):
-    fly(env, (5, 5), (45, 45), sensor_radius=6.0, trace=trace)  # Incremental Phi*
+if EVERY_PLANNER:
+    for algorithm in ("a_star", "basic_theta_star", "lazy_theta_star", "phi_star"):
+        for risk in ("node", "segment"):
+            for trace in (False, True):
+                plan(env, (5, 5), (45, 45), algorithm=algorithm, risk=risk, trace=trace)
+    for trace in (False, True):
+        fly(env, (5, 5), (45, 45), sensor_radius=6.0, trace=trace)  # Incremental Phi*
 out["entries"] = {}
 for m in pkgutil.iter_modules(planners.__path__):
     mod = importlib.import_module("planners." + m.name)
@@ -136,11 +137,15 @@ atexit.register(lambda: open(LOG, "w").write(json.dumps(_compiled)))
 """
 
 
-def _first_run(tmp_path, child_extra: str = "") -> tuple[dict, list[str]]:
-    """FIRST_RUN on an empty cache (its child runs ``child_extra`` first): its JSON, and what the child compiled."""
+def _first_run(tmp_path, child_extra: str = "", every_planner: bool = True) -> tuple[dict, list[str]]:
+    """FIRST_RUN on an empty cache (its child runs ``child_extra`` first): its JSON, and what the child compiled.
+
+    ``every_planner``: then plan with every planner, risk model and trace setting, and Incremental
+    Phi*, so that every search kernel is in the cache for :func:`_one_signature_each` (~20 s of
+    compilation: once per suite is enough, the same code compiled by the same process)."""
     child_log = tmp_path / "child.json"
     head = (f"CHILD_LOG = {str(child_log)!r}; PARENT_LOG = {str(tmp_path / 'parent.json')!r}; WATCH = {WATCH!r}; "
-            f"CHILD_EXTRA = {child_extra!r}\n")
+            f"CHILD_EXTRA = {child_extra!r}; EVERY_PLANNER = {every_planner!r}\n")
     out = json.loads(_stdout(head + FIRST_RUN, str(tmp_path / "cache")).splitlines()[-1])
     return out, json.loads(child_log.read_text()) if child_log.exists() else []
 
@@ -181,12 +186,17 @@ def test_a_first_plan_compiles_each_kernel_once_shared_by_two_processes(tmp_path
     _one_signature_each(out)
 
 
-def _one_signature_each(out: dict) -> None:
+def _one_signature_each(out: dict, every_planner: bool = True) -> None:
     compiled = {k: n for k, n in out["entries"].items() if n}
-    searches = {f"planners.search_kernel._search_{a}_{r}" for a in ("a_star", "basic_theta", "lazy_theta", "phi_star")
-                for r in ("node", "segment")}  # one kernel per planner and risk model, each planned above
-    assert searches | {"planners.search_kernel._emit", "planners.validate._push",
-                       "planners.line_of_sight._walk", "planners.incremental_phi_star._relax"} <= set(compiled)
+    if every_planner:
+        searches = {f"planners.search_kernel._search_{a}_{r}" for a in ("a_star", "basic_theta", "lazy_theta",
+                                                                         "phi_star")
+                    for r in ("node", "segment")}  # one kernel per planner and risk model, each planned above
+        assert searches | {"planners.search_kernel._emit", "planners.validate._push",
+                           "planners.line_of_sight._walk", "planners.incremental_phi_star._relax"} <= set(compiled)
+    else:  # the first plan's: its search, and the approach kernels with their callees
+        assert {"planners.search_kernel._search_phi_star_node", "planners.validate._judge_kernel",
+                "planners.validate._push", "planners.metrics._metrics_kernel"} <= set(compiled)
     # deliberate pairs (docs/design.md): the line-of-sight walk for transposed = False and True;
     # the heap helpers for the hot loop's int32 index beside an int64 (or literal 0) one
     pairs = {"planners.line_of_sight._walk", "planners.search_kernel._sift_up", "planners.search_kernel._sift_down"}
@@ -213,14 +223,14 @@ def test_a_child_that_dies_compiling_still_leaves_a_correct_first_run(tmp_path):
     # must find every kernel, once each, in the cache.
     from tools.compile_note import APPROACH_KERNELS
 
-    out, child = _first_run(tmp_path, DIE_COMPILING)
+    out, child = _first_run(tmp_path, DIE_COMPILING, every_planner=False)  # the other planners: the test above
     assert out["child_ok"] is False
     assert out["compiled_by_the_run"] == []
     parent = {n.split("(")[0] for n in out["compiled_by_the_parent"]}
     left = {f"{m}.{n}" for m, n in APPROACH_KERNELS} - {"planners.bezier._construct_kernel"}
     assert left <= parent  # what the child never finished, this process compiled
     assert "planners.bezier._construct_kernel" not in parent  # the child's, loaded from the cache
-    _one_signature_each(out)
+    _one_signature_each(out, every_planner=False)
 
 
 FORKED = """
