@@ -48,6 +48,9 @@ def _same_float(a: float, b: float) -> bool:
 #: above 1 cell), counted in ``_CLEARANCE_DIFFS``; 0 (the default): bit for bit, like every other float.
 _CLEARANCE_TOL = [0.0]
 _CLEARANCE_DIFFS = [0, 0.0]  # how many differed, the largest difference
+#: ``--deviation-tol``: the same for the metrics' ``max_deviation``.
+_DEVIATION_TOL = [0.0]
+_DEVIATION_DIFFS = [0, 0.0]
 
 
 def difference(a, b, where: str = "run", skip=("timing",)) -> str | None:
@@ -63,10 +66,12 @@ def difference(a, b, where: str = "run", skip=("timing",)) -> str | None:
     if isinstance(a, float):
         if _same_float(a, b):
             return None
-        if _CLEARANCE_TOL[0] > 0.0 and where.endswith(".clearance") and abs(a - b) <= _CLEARANCE_TOL[0] * max(1.0, abs(a)):
-            _CLEARANCE_DIFFS[0] += 1
-            _CLEARANCE_DIFFS[1] = max(_CLEARANCE_DIFFS[1], abs(a - b))
-            return None
+        for field, tol, diffs in ((".clearance", _CLEARANCE_TOL, _CLEARANCE_DIFFS),
+                                  (".max_deviation", _DEVIATION_TOL, _DEVIATION_DIFFS)):
+            if tol[0] > 0.0 and where.endswith(field) and abs(a - b) <= tol[0] * max(1.0, abs(a)):
+                diffs[0] += 1
+                diffs[1] = max(diffs[1], abs(a - b))
+                return None
         return f"{where}: {a!r} != {b!r}"
     if isinstance(a, (tuple, list)):
         if len(a) != len(b):
@@ -140,8 +145,12 @@ def main(argv=None) -> int:
     ap.add_argument("--clearance-tol", type=float, default=0.0, metavar="TOL",
                     help="let exact clearances differ by up to TOL cells (relative above 1 cell), counted; "
                          "the archive messages are then not compared (they hold the clearances)")
+    ap.add_argument("--deviation-tol", type=float, default=0.0, metavar="TOL",
+                    help="the same for the metrics' max_deviation")
     args = ap.parse_args(argv)
     _CLEARANCE_TOL[0] = args.clearance_tol
+    _DEVIATION_TOL[0] = args.deviation_tol
+    tolerant = args.clearance_tol > 0 or args.deviation_tol > 0
     import planners
     import planners.campaign_items
     import planners.run
@@ -160,7 +169,7 @@ def main(argv=None) -> int:
             runs = {k: m.campaign_items.compute_item(cfg[k], it) for k, m in trees.items()}
             a, b = runs[args.against], runs["this tree"]
             d = difference(a, b, f"item {it.group}-{it.index}") or \
-                (None if args.clearance_tol > 0 else encoded_difference(a, b, old.__name__))
+                (None if tolerant else encoded_difference(a, b, old.__name__))
             if d:
                 print(f"DIFFERENT: {d}")
                 return 1
@@ -169,10 +178,12 @@ def main(argv=None) -> int:
                 n_appr += len(rb.approaches)
                 if rb.search.found:
                     inputs.append((it, ra.env, rb.env, rb.search.path))
-        if args.clearance_tol > 0:
+        if tolerant:
             print(f"identity: {n_runs} runs, {n_appr} approaches of {len(its)} items equal field by field but "
                   f"{_CLEARANCE_DIFFS[0]} clearances, which differ by at most {_CLEARANCE_DIFFS[1]:.3g} cells "
-                  f"(--clearance-tol {args.clearance_tol:g}); archive messages not compared")
+                  f"(--clearance-tol {args.clearance_tol:g}), and {_DEVIATION_DIFFS[0]} max deviations, by at most "
+                  f"{_DEVIATION_DIFFS[1]:.3g} cells (--deviation-tol {args.deviation_tol:g}); archive messages not "
+                  f"compared")
         else:
             print(f"identity: {n_runs} runs, {n_appr} approaches of {len(its)} items equal field by field, and their "
                   f"archive messages byte for byte but /run/timing ({args.against} against this tree)")

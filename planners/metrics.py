@@ -52,7 +52,12 @@ class ShapeMetrics(ValueEq):
         the interval with the highest bound is halved until no bound exceeds the best
         ``f`` at an interval end by more than the tolerance. Linear pieces are handled the
         same way (their triangle is their chord): between two segments their distance can
-        peak inside them, not only at their ends.
+        peak inside them, not only at their ends. An interval at most 1/8 wide is first
+        solved in closed form where the segments that can be nearest on it have their foot
+        inside them and the sub-arc on one side of their line: each distance is then
+        ``|g(t)|`` for a quadratic ``g``, and the maximum of their least is at an end, a
+        vertex or where two cross (``_interval_max``); the O(h) bound's ~30 halvings where
+        two segments tie are so avoided, and the value found is the maximum up to rounding.
     joint_gap : per joint (piece i → i+1), ``|P_i(1) - P_{i+1}(0)|``.
     joint_tangent_jump : angle between ``P_i'(1)`` and ``P_{i+1}'(0)``, radians (nan at zero speed).
     joint_speed_ratio : ``|P_i'(1)| / |P_{i+1}'(0)|`` (1 = C1 speeds; nan at zero speed).
@@ -197,15 +202,157 @@ def _seg_d2(px: float, py: float, seg: np.ndarray, j: int) -> float:
     return dx * dx + dy * dy
 
 
+#: :func:`_max_deviation_kernel` solves a sub-arc in closed form (:func:`_interval_max`) once its
+#: ``t``-interval is at most this wide (wider ones fail its conditions more often than not).
+_CLOSED_WIDTH = 0.125
+
+
 @numba.njit(cache=True, no_cfunc_wrapper=True)
-def _max_deviation_kernel(ctrl: np.ndarray, poly: np.ndarray, tol: float) -> float:
+def _interval_max(ctrl: np.ndarray, power: np.ndarray, i: int, t0: float, t1: float, bound: float, seg: np.ndarray,
+                  near: np.ndarray, nn: int, act: np.ndarray, g: np.ndarray) -> tuple[bool, float]:
+    """``(True, max f)`` over piece ``i``'s sub-arc on ``[t0, t1]``, or ``(False, 0.0)`` where its
+    conditions fail (the branch and bound then halves the interval as before).
+
+    ``f`` is the distance to the polyline, ``bound`` an upper bound of it on the sub-arc (the
+    interval's in the heap), ``near[:nn]`` the segments that can be nearest on the piece. A
+    segment farther than ``bound`` from the sub-arc's control points' box is nowhere the nearest.
+    Of the others, one whose foot stays at its start (end) on the whole interval is as far as
+    the point its previous (next) segment ends (starts) at, so no nearer than that segment: left
+    out, unless that segment's foot stays at its end (start), where both are the one point. Each
+    remaining segment's foot must stay inside it and the sub-arc on one side of its line; then
+    its distance is ``|g(t)|`` with ``g`` a quadratic (the signed distance to the line), ``f`` is
+    the least of them, and its maximum is at an interval end, a vertex of one ``g`` or where two
+    cross: each candidate's ``f`` is evaluated as the branch and bound evaluates it (the curve's
+    point, every segment left in), so the value returned is attained. The margins (a foot up to
+    1e-13 of the segment past its end, a sign up to 1e-14 of the coordinates' size) move the
+    located maximum by less than 1e-11, within :data:`DEVIATION_TOLERANCE`.
+    """
+    ax, ay = power[i, 0, 0], power[i, 0, 1]
+    bx, by = power[i, 1, 0], power[i, 1, 1]
+    cx, cy = power[i, 2, 0], power[i, 2, 1]
+    scale = 1.0 + max(max(abs(ax), abs(ay)), max(abs(bx) + abs(cx), abs(by) + abs(cy)))
+    qax, qay = _blossom(ctrl, i, t0, t0)
+    qmx, qmy = _blossom(ctrl, i, t0, t1)
+    qbx, qby = _blossom(ctrl, i, t1, t1)
+    x_lo, x_hi = min(qax, min(qmx, qbx)), max(qax, max(qmx, qbx))
+    y_lo, y_hi = min(qay, min(qmy, qby)), max(qay, max(qmy, qby))
+    lim = bound * (1.0 + 1e-9) + 1e-12 * scale
+    na = 0
+    for q in range(nn):
+        j = near[q]
+        sx, sy, ex, ey = seg[j, 0], seg[j, 1], seg[j, 2], seg[j, 3]
+        gx = max(0.0, max(min(sx, sx + ex) - x_hi, x_lo - max(sx, sx + ex)))
+        gy = max(0.0, max(min(sy, sy + ey) - y_hi, y_lo - max(sy, sy + ey)))
+        if not gx * gx + gy * gy > lim * lim:
+            act[na] = j
+            na += 1
+    nseg = seg.shape[0]
+    ng = 0
+    state = np.zeros(na, dtype=np.int64)  # 0: its distance a quadratic's |g|; 1, 2: left out (foot at start, end)
+    for q in range(na):
+        j = act[q]
+        sx, sy, ex, ey, L2 = seg[j, 0], seg[j, 1], seg[j, 2], seg[j, 3], seg[j, 4]
+        if not L2 > 0.0:
+            return False, 0.0
+        # the foot's parameter times L2: p0 + p1 t + p2 t², its range on [t0, t1]
+        p0 = (ax - sx) * ex + (ay - sy) * ey
+        p1 = bx * ex + by * ey
+        p2 = cx * ex + cy * ey
+        u0, u1 = p0 + t0 * (p1 + t0 * p2), p0 + t1 * (p1 + t1 * p2)
+        ulo, uhi = min(u0, u1), max(u0, u1)
+        if p2 != 0.0:
+            tv = -p1 / (2.0 * p2)
+            if t0 < tv < t1:
+                uv = p0 + tv * (p1 + tv * p2)
+                ulo, uhi = min(ulo, uv), max(uhi, uv)
+        mu = 1e-13 * L2
+        if uhi <= mu and j > 0:
+            state[q] = 1
+            continue
+        if ulo >= L2 - mu and j < nseg - 1:
+            state[q] = 2
+            continue
+        if ulo < -mu or uhi > L2 + mu:
+            return False, 0.0
+        # the signed distance times |E|: c0 + c1 t + c2 t², of one sign on [t0, t1]
+        c0 = ex * (ay - sy) - ey * (ax - sx)
+        c1 = ex * by - ey * bx
+        c2 = ex * cy - ey * cx
+        v0, v1 = c0 + t0 * (c1 + t0 * c2), c0 + t1 * (c1 + t1 * c2)
+        vlo, vhi = min(v0, v1), max(v0, v1)
+        if c2 != 0.0:
+            tv = -c1 / (2.0 * c2)
+            if t0 < tv < t1:
+                vv = c0 + tv * (c1 + tv * c2)
+                vlo, vhi = min(vlo, vv), max(vhi, vv)
+        tiny = 1e-14 * scale * np.sqrt(L2)
+        if vlo < -tiny and vhi > tiny:
+            return False, 0.0
+        if ng == g.shape[0]:
+            return False, 0.0
+        inv = (1.0 if vhi >= -vlo else -1.0) / np.sqrt(L2)
+        g[ng, 0], g[ng, 1], g[ng, 2] = c0 * inv, c1 * inv, c2 * inv
+        ng += 1
+    for q in range(na):  # a segment left out for a neighbour left out at the same point: both are that point's distance
+        if state[q] != 0:
+            other = act[q] - 1 if state[q] == 1 else act[q] + 1
+            for r in range(na):
+                if act[r] == other and state[r] == 3 - state[q]:
+                    return False, 0.0
+    cand = np.empty(2 + ng + 2 * ng * ng)
+    m = 0
+    cand[0], cand[1] = t0, t1
+    m = 2
+    for q in range(ng):
+        if g[q, 2] != 0.0:
+            tv = -g[q, 1] / (2.0 * g[q, 2])
+            if t0 < tv < t1:
+                cand[m] = tv
+                m += 1
+        for r in range(q + 1, ng):
+            a, b, c = g[q, 2] - g[r, 2], g[q, 1] - g[r, 1], g[q, 0] - g[r, 0]
+            if a == 0.0:
+                if b != 0.0:
+                    t = -c / b
+                    if t0 < t < t1:
+                        cand[m] = t
+                        m += 1
+                continue
+            disc = b * b - 4.0 * a * c
+            if disc < 0.0:
+                continue
+            sq = np.sqrt(disc)
+            qq = -0.5 * (b + sq) if b >= 0.0 else -0.5 * (b - sq)
+            r1 = qq / a
+            r2 = c / qq if qq != 0.0 else r1
+            if t0 < r1 < t1:
+                cand[m] = r1
+                m += 1
+            if t0 < r2 < t1:
+                cand[m] = r2
+                m += 1
+    best = 0.0
+    for k in range(m):
+        px, py = _blossom(ctrl, i, cand[k], cand[k])
+        f = np.inf
+        for q in range(na):
+            f = min(f, _seg_d2(px, py, seg, act[q]))
+        best = max(best, np.sqrt(f))
+    return True, best
+
+
+@numba.njit(cache=True, no_cfunc_wrapper=True)
+def _max_deviation_kernel(ctrl: np.ndarray, power: np.ndarray, poly: np.ndarray, tol: float,
+                          closed_width: float) -> float:
     """``max_t dist(P(t), poly)`` over all pieces, attained and at most ``tol`` below the
     true maximum (best-first branch and bound, see :attr:`ShapeMetrics.max_deviation`).
 
     Halving ``[t0, t1]`` at ``tm`` evaluates the distances of the five points ``P(t0)``,
     ``P[t0, tm]``, ``P(tm)``, ``P[tm, t1]``, ``P(t1)`` to each near segment once (two
     :func:`_subarc` calls would take six, ``P(tm)`` twice): the same values, the same bounds;
-    ``f(t0)`` and ``f(t1)`` are in ``best`` already (they were when the interval was made).
+    ``f(t0)`` and ``f(t1)`` are in ``best`` already (they were when the interval was made). An
+    interval at most ``closed_width`` wide (:data:`_CLOSED_WIDTH`; 0: none) is first solved in
+    closed form (:func:`_interval_max`); only where that fails is it halved.
     """
     best = 0.0
     n = ctrl.shape[0]
@@ -227,10 +374,17 @@ def _max_deviation_kernel(ctrl: np.ndarray, poly: np.ndarray, tol: float) -> flo
         fa, fb, ub, nnear[i] = _piece_bound(ctrl, i, poly, seg, near[i])
         best = max(best, fa, fb)
         heapq.heappush(heap, (-ub, i, 0.0, 1.0))
+    act = np.empty(nseg, dtype=np.int64)  # _interval_max's scratch: the segments it keeps, their quadratics
+    g = np.empty((4, 3))
     while heap:
         neg, i, t0, t1 = heapq.heappop(heap)
         if -neg <= best + tol:
             break  # every interval left is bounded by this one
+        if t1 - t0 <= closed_width:
+            ok, v = _interval_max(ctrl, power, i, t0, t1, -neg, seg, near[i], nnear[i], act, g)
+            if ok:
+                best = max(best, v)
+                continue
         tm = 0.5 * (t0 + t1)
         if not t0 < tm < t1:
             continue  # t0, t1 adjacent floats: the sub-arc is a point up to rounding, its f counted
@@ -355,7 +509,7 @@ def _metrics_kernel(ctrl: np.ndarray, deg: np.ndarray, power: np.ndarray, length
     c1 = g1 and c1
     g2 = g1 and g2
     c2 = c1 and c2
-    dev = _max_deviation_kernel(ctrl, poly, dev_tol)
+    dev = _max_deviation_kernel(ctrl, power, poly, dev_tol, _CLOSED_WIDTH)
     heading = _np_sum(out, 4 * m, n) + _np_sum(out, 4 * m + n, m)  # turns + tangent jumps (nan as 0)
     lens = np.empty(n)  # a copy of the (read-only) lengths, so that _np_sum compiles once, for `out`'s type
     for i in range(n):

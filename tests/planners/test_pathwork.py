@@ -242,7 +242,9 @@ def test_max_deviation_looks_at_the_segments_that_matter(k):
     for approach in ("bezier1", "bezier2", "bezier4"):
         traj = smooth(path, approach)
         poly = traj.path.astype(np.float64)
-        assert _max_deviation_kernel(traj._ctrl, poly, 1e-10) == _max_deviation_brute(traj._ctrl, poly, 1e-10)
+        # the branch and bound alone (no interval solved in closed form): the same as over every segment
+        assert _max_deviation_kernel(traj._ctrl, traj._power, poly, 1e-10, 0.0) == \
+            _max_deviation_brute(traj._ctrl, poly, 1e-10)
 
 
 @pytest.mark.parametrize("seed", range(4))
@@ -570,3 +572,43 @@ def test_samples_verdicts_and_metrics_arrays_are_read_only_however_they_were_mad
     assert all(not a.flags.writeable for a in arrays)
     with pytest.raises(ValueError):
         judged.sample()[0, 0] = 1.0
+
+
+def _random_pieces(rng, n: int) -> tuple[np.ndarray, np.ndarray]:
+    """``n`` joined quadratic pieces with random control points (ctrl, power), in a 12-cell box."""
+    pts = rng.uniform(0.0, 12.0, size=(2 * n + 1, 2))
+    ctrl = np.stack([pts[0:-1:2], pts[1::2], pts[2::2]], axis=1)
+    power = np.stack([ctrl[:, 0], 2.0 * (ctrl[:, 1] - ctrl[:, 0]), ctrl[:, 0] - 2.0 * ctrl[:, 1] + ctrl[:, 2]], axis=1)
+    return np.ascontiguousarray(ctrl), np.ascontiguousarray(power)
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_max_deviation_solved_in_closed_form_is_the_maximum(seed):
+    """Intervals of the branch and bound solved in closed form (_interval_max) must give the
+    maximum distance to the polyline: against the branch and bound alone run to 1e-13 (its value
+    attained, within 1e-13 of the maximum), never below it by more than the tolerance and never
+    above it beyond rounding, on random curves against random polylines (feet past segment ends,
+    curves crossing lines and on the outer side of corners: every condition the closed form
+    checks) and on the smoothed paths of random maps."""
+    from planners.metrics import DEVIATION_TOLERANCE, _CLOSED_WIDTH
+
+    rng = np.random.default_rng(seed)
+    cases = []
+    for _ in range(60):
+        ctrl, power = _random_pieces(rng, int(rng.integers(1, 6)))
+        poly = rng.uniform(0.0, 12.0, size=(int(rng.integers(2, 8)), 2))
+        if rng.random() < 0.3:
+            poly = np.round(poly)  # integral corners, as grid paths have
+        cases.append((ctrl, power, poly))
+    for env, path in PATHS[seed::6]:
+        for approach in ("bezier1", "bezier2", "bezier3", "bezier4"):
+            traj = smooth(path, approach)
+            cases.append((traj._ctrl, traj._power, traj.path.astype(np.float64)))
+    closed_used = 0
+    for ctrl, power, poly in cases:
+        got = _max_deviation_kernel(ctrl, power, poly, DEVIATION_TOLERANCE, _CLOSED_WIDTH)
+        plain = _max_deviation_kernel(ctrl, power, poly, DEVIATION_TOLERANCE, 0.0)
+        oracle = _max_deviation_kernel(ctrl, power, poly, 1e-13, 0.0)
+        assert oracle - DEVIATION_TOLERANCE <= got <= oracle + 1e-12, (got, oracle)
+        closed_used += got != plain
+    assert closed_used >= 8  # the closed form decided some of them (their values differ from the halving's)
