@@ -208,6 +208,40 @@ _CLOSED_WIDTH = 0.125
 
 
 @numba.njit(cache=True, no_cfunc_wrapper=True)
+def _quad_range(c0: float, c1: float, c2: float, t0: float, t1: float) -> tuple[float, float]:
+    """The least and the greatest value of ``c0 + c1 t + c2 t²`` on ``[t0, t1]`` (at an end or the vertex)."""
+    v0, v1 = c0 + t0 * (c1 + t0 * c2), c0 + t1 * (c1 + t1 * c2)
+    lo, hi = min(v0, v1), max(v0, v1)
+    if c2 != 0.0:
+        tv = -c1 / (2.0 * c2)
+        if t0 < tv < t1:
+            vv = c0 + tv * (c1 + tv * c2)
+            lo, hi = min(lo, vv), max(hi, vv)
+    return lo, hi
+
+
+@numba.njit(cache=True, no_cfunc_wrapper=True)
+def _quad_roots(a: float, b: float, c: float, t0: float, t1: float, out: np.ndarray, m: int) -> int:
+    """Append the roots of ``a t² + b t + c`` inside ``(t0, t1)`` to ``out`` from ``m`` on (the
+    cancellation-free pair ``q / a``, ``c / q``); the new count."""
+    if a == 0.0:
+        if b != 0.0 and t0 < -c / b < t1:
+            out[m] = -c / b
+            m += 1
+        return m
+    disc = b * b - 4.0 * a * c
+    if disc < 0.0:
+        return m
+    sq = np.sqrt(disc)
+    q = -0.5 * (b + sq) if b >= 0.0 else -0.5 * (b - sq)
+    for t in (q / a, c / q if q != 0.0 else q / a):
+        if t0 < t < t1:
+            out[m] = t
+            m += 1
+    return m
+
+
+@numba.njit(cache=True, no_cfunc_wrapper=True)
 def _interval_max(ctrl: np.ndarray, power: np.ndarray, i: int, t0: float, t1: float, bound: float, seg: np.ndarray,
                   near: np.ndarray, nn: int, act: np.ndarray, g: np.ndarray) -> tuple[bool, float]:
     """``(True, max f)`` over piece ``i``'s sub-arc on ``[t0, t1]``, or ``(False, 0.0)`` where its
@@ -254,17 +288,8 @@ def _interval_max(ctrl: np.ndarray, power: np.ndarray, i: int, t0: float, t1: fl
         sx, sy, ex, ey, L2 = seg[j, 0], seg[j, 1], seg[j, 2], seg[j, 3], seg[j, 4]
         if not L2 > 0.0:
             return False, 0.0
-        # the foot's parameter times L2: p0 + p1 t + p2 t², its range on [t0, t1]
-        p0 = (ax - sx) * ex + (ay - sy) * ey
-        p1 = bx * ex + by * ey
-        p2 = cx * ex + cy * ey
-        u0, u1 = p0 + t0 * (p1 + t0 * p2), p0 + t1 * (p1 + t1 * p2)
-        ulo, uhi = min(u0, u1), max(u0, u1)
-        if p2 != 0.0:
-            tv = -p1 / (2.0 * p2)
-            if t0 < tv < t1:
-                uv = p0 + tv * (p1 + tv * p2)
-                ulo, uhi = min(ulo, uv), max(uhi, uv)
+        # the foot's parameter times L2, a quadratic in t: its range on [t0, t1]
+        ulo, uhi = _quad_range((ax - sx) * ex + (ay - sy) * ey, bx * ex + by * ey, cx * ex + cy * ey, t0, t1)
         mu = 1e-13 * L2
         if uhi <= mu and j > 0:
             state[q] = 1
@@ -278,13 +303,7 @@ def _interval_max(ctrl: np.ndarray, power: np.ndarray, i: int, t0: float, t1: fl
         c0 = ex * (ay - sy) - ey * (ax - sx)
         c1 = ex * by - ey * bx
         c2 = ex * cy - ey * cx
-        v0, v1 = c0 + t0 * (c1 + t0 * c2), c0 + t1 * (c1 + t1 * c2)
-        vlo, vhi = min(v0, v1), max(v0, v1)
-        if c2 != 0.0:
-            tv = -c1 / (2.0 * c2)
-            if t0 < tv < t1:
-                vv = c0 + tv * (c1 + tv * c2)
-                vlo, vhi = min(vlo, vv), max(vhi, vv)
+        vlo, vhi = _quad_range(c0, c1, c2, t0, t1)
         tiny = 1e-14 * scale * np.sqrt(L2)
         if vlo < -tiny and vhi > tiny:
             return False, 0.0
@@ -309,28 +328,8 @@ def _interval_max(ctrl: np.ndarray, power: np.ndarray, i: int, t0: float, t1: fl
             if t0 < tv < t1:
                 cand[m] = tv
                 m += 1
-        for r in range(q + 1, ng):
-            a, b, c = g[q, 2] - g[r, 2], g[q, 1] - g[r, 1], g[q, 0] - g[r, 0]
-            if a == 0.0:
-                if b != 0.0:
-                    t = -c / b
-                    if t0 < t < t1:
-                        cand[m] = t
-                        m += 1
-                continue
-            disc = b * b - 4.0 * a * c
-            if disc < 0.0:
-                continue
-            sq = np.sqrt(disc)
-            qq = -0.5 * (b + sq) if b >= 0.0 else -0.5 * (b - sq)
-            r1 = qq / a
-            r2 = c / qq if qq != 0.0 else r1
-            if t0 < r1 < t1:
-                cand[m] = r1
-                m += 1
-            if t0 < r2 < t1:
-                cand[m] = r2
-                m += 1
+        for r in range(q + 1, ng):  # where the two cross
+            m = _quad_roots(g[q, 2] - g[r, 2], g[q, 1] - g[r, 1], g[q, 0] - g[r, 0], t0, t1, cand, m)
     best = 0.0
     for k in range(m):
         px, py = _blossom(ctrl, i, cand[k], cand[k])
