@@ -257,7 +257,8 @@ def _interval_max(ctrl: np.ndarray, power: np.ndarray, i: int, t0: float, t1: fl
     its distance is ``|g(t)|`` with ``g`` a quadratic (the signed distance to the line), ``f`` is
     the least of them, and its maximum is at an interval end, a vertex of one ``g`` or where two
     cross: each candidate's ``f`` is evaluated as the branch and bound evaluates it (the curve's
-    point, every segment left in), so the value returned is attained. The margins (a foot up to
+    point, every segment left in), so the value returned is attained (0.0 when the maximum is at
+    an end: the branch and bound has the ends' values). The margins (a foot up to
     1e-13 of the segment past its end, a sign up to 1e-14 of the coordinates' size) move the
     located maximum by less than 1e-11, within :data:`DEVIATION_TOLERANCE`.
     """
@@ -318,17 +319,13 @@ def _interval_max(ctrl: np.ndarray, power: np.ndarray, i: int, t0: float, t1: fl
             for r in range(na):
                 if act[r] == other and state[r] == 3 - state[q]:
                     return False, 0.0
-    cand = np.empty(2 + ng + 2 * ng * ng)
+    # inside the interval (its ends' f is in the branch and bound's best already): each g's vertex
+    # (its derivative's root) and where two cross
+    cand = np.empty(ng + 2 * ng * ng)
     m = 0
-    cand[0], cand[1] = t0, t1
-    m = 2
     for q in range(ng):
-        if g[q, 2] != 0.0:
-            tv = -g[q, 1] / (2.0 * g[q, 2])
-            if t0 < tv < t1:
-                cand[m] = tv
-                m += 1
-        for r in range(q + 1, ng):  # where the two cross
+        m = _quad_roots(0.0, 2.0 * g[q, 2], g[q, 1], t0, t1, cand, m)
+        for r in range(q + 1, ng):
             m = _quad_roots(g[q, 2] - g[r, 2], g[q, 1] - g[r, 1], g[q, 0] - g[r, 0], t0, t1, cand, m)
     best = 0.0
     for k in range(m):
