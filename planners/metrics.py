@@ -322,7 +322,7 @@ def _interval_max(ctrl: np.ndarray, power: np.ndarray, i: int, t0: float, t1: fl
     # inside the interval (its ends' f is in the branch and bound's best already): each g's vertex
     # (its derivative's root) and where two cross
     cand = np.empty(ng + 2 * ng * ng)
-    m = 0
+    m = np.int64(0)  # not the literal 0, which would compile a second _quad_roots
     for q in range(ng):
         m = _quad_roots(0.0, 2.0 * g[q, 2], g[q, 1], t0, t1, cand, m)
         for r in range(q + 1, ng):
