@@ -7,8 +7,8 @@ deviation, curvature, joint arrays, sums) on every curve of a default campaign
 the revision's kernels (its ``planners``, extracted once to a directory under the temporary
 directory as the package ``planners_ref``, compiled there the first time) are called on the same
 inputs and their outputs compared with this tree's: arrays by dtype, shape and bytes, floats by
-their bits. A judge kernel given more rasters here than the revision's takes is given the
-revision's leading ones and the tolerance (new per-environment arrays go before the tolerance); a
+their bits. A revision's judge kernel is given this tree's arguments by their names (its ``forb``
+and ``sub`` rasters, which it took before 1050cc8, made from ``classes``); a
 kernel that returns more than the revision's (the judge kernel's clearances of a shared run of
 pieces) is compared on the revision's results, its leading ones. A judge call that takes another
 curve's results for shared pieces is checked against the revision judging the curve alone.
@@ -87,6 +87,28 @@ def same(a, b) -> bool:
     return type(a) is type(b) and a == b
 
 
+#: The results' positions that ``--clearance-tol`` and ``--deviation-tol`` let differ: the judge
+#: kernel's clearances (with, without the buffer, and of a shared run of pieces), the metrics
+#: kernel's max deviation.
+TOLERATED = {"_judge_kernel": ("clearance", (8, 9, 10, 11)), "_metrics_kernel": ("deviation", (6,))}
+
+
+def same_within(name: str, a, b, tol: float, moved: list) -> bool:
+    """:func:`same`, but for :data:`TOLERATED`'s floats of ``name``, within ``tol`` (absolute, or
+    relative above 1); each that differs within it is counted in ``moved`` (its difference)."""
+    if tol <= 0.0 or not (isinstance(a, tuple) and isinstance(b, tuple) and len(a) == len(b)):
+        return same(a, b)
+    idx = TOLERATED[name][1]
+    for k, (x, y) in enumerate(zip(a, b)):
+        if k in idx and isinstance(x, float) and isinstance(y, float) and not same(x, y):
+            if not abs(x - y) <= tol * max(1.0, abs(x)):
+                return False
+            moved.append(abs(x - y))
+        elif not same(x, y):
+            return False
+    return True
+
+
 def load_ref(rev: str):
     """The revision's ``planners`` as the package ``planners_ref`` (extracted once per commit)."""
     sha = subprocess.run(["git", "-C", str(ROOT), "rev-parse", rev], check=True, capture_output=True,
@@ -103,11 +125,32 @@ def load_ref(rev: str):
 
 
 def _adapt(f, name: str):
-    """``f`` called with this tree's arguments (see the module docstring for the judge kernel's)."""
+    """``f`` called with this tree's arguments, matched by parameter name (the judge kernel's: a
+    revision's ``forb`` and ``sub`` rasters, which it took before 1050cc8, are made from this
+    tree's ``classes`` by :data:`planners.grid.FORBIDDEN_BITS`, as ``Environment.forbidden`` makes
+    them)."""
     if name != "_judge_kernel":
         return f
-    n = len(inspect.signature(f.py_func).parameters)
-    return lambda *a: f(*a[:n - 1], a[-1])
+    from planners.grid import FORBIDDEN_BITS
+    from planners.validate import _judge_kernel
+
+    ours = list(inspect.signature(_judge_kernel.py_func).parameters)
+    theirs = list(inspect.signature(f.py_func).parameters)
+
+    def call(*a):
+        by_name = dict(zip(ours, a))
+        if "forb" in theirs or "sub" in theirs:
+            codes = by_name["classes"].astype(np.int64)
+            for key, safety in (("forb", True), ("sub", False)):
+                raster = ((FORBIDDEN_BITS[safety] >> codes) & 1).astype(np.uint8)
+                raster.setflags(write=False)
+                by_name[key] = raster
+        missing = [p for p in theirs if p not in by_name]
+        if missing:
+            raise SystemExit(f"kernel_identity: the revision's {name} takes {missing}, which this tree's does not give")
+        return f(*[by_name[p] for p in theirs])
+
+    return call
 
 
 def main(argv=None) -> int:
@@ -115,22 +158,35 @@ def main(argv=None) -> int:
     ap.add_argument("--against", metavar="REV", default="main", help="git revision to compare with (main)")
     ap.add_argument("--envs", type=int, default=300)
     ap.add_argument("--rounds", type=int, default=5, help="timing rounds per tree (0: no timing)")
+    ap.add_argument("--clearance-tol", type=float, default=0.0, metavar="TOL",
+                    help="let the judge kernel's clearances differ by up to TOL (counted; docs/design.md names "
+                         "the change that moves them)")
+    ap.add_argument("--deviation-tol", type=float, default=0.0, metavar="TOL",
+                    help="the same for the metrics kernel's max deviation")
     args = ap.parse_args(argv)
+    tols = {"clearance": args.clearance_tol, "deviation": args.deviation_tol}
     ref, sha = load_ref(args.against)
     new = {name: getattr(importlib.import_module(f"planners.{m}"), name) for m, name in KERNELS}
     calls = capture(args.envs)
-    bad = 0
+    bad = tolerated = 0
     for _, name in KERNELS:
         f = _adapt(ref[name], name)
         diff = []
+        what, _ = TOLERATED[name]
+        moved: list[float] = []
         for i, (a, r) in enumerate(calls[name]):
             got = f(*a)
-            if not same(got, r[:len(got)] if isinstance(r, tuple) and isinstance(got, tuple) else r):
+            if not same_within(name, got, r[:len(got)] if isinstance(r, tuple) and isinstance(got, tuple) else r,
+                               tols[what], moved):
                 diff.append(i)
         print(f"{name}: {len(calls[name])} calls, {len(diff)} with a different result"
-              + (f" (first: call {diff[0]})" if diff else ""))
+              + (f" (first: call {diff[0]})" if diff else "")
+              + (f"; {len(moved)} {what} values within --{what}-tol {tols[what]:g}, by at most {max(moved):.3g}"
+                 if moved else ""))
         bad += len(diff)
-    print(f"against {args.against} ({sha[:7]}), envs={args.envs}: " + ("identical" if bad == 0 else "DIFFERENT"))
+        tolerated += len(moved)
+    print(f"against {args.against} ({sha[:7]}), envs={args.envs}: "
+          + ("DIFFERENT" if bad else "identical" + (" but for the tolerated values" if tolerated else "")))
     if args.rounds:
         load0 = os.getloadavg()[0]
         for _, name in KERNELS:

@@ -72,3 +72,18 @@ def test_a_clearance_tolerance_lets_clearances_alone_differ_and_counts_them(monk
     m = dataclasses.replace(rec.metrics, length=float(np.nextafter(rec.metrics.length, np.inf)))
     b = dataclasses.replace(a, approaches=(*a.approaches[:2], dataclasses.replace(rec, metrics=m), *a.approaches[3:]))
     assert "metrics.length" in difference(a, b)
+
+
+def test_kernel_identity_tolerates_only_the_named_values():
+    from benchmarks.kernel_identity import same_within
+
+    judge = (np.zeros(3), 1, 2.0, 0.0, 0, 0, 0, 0, 0.5, 0.7, float("nan"), float("nan"))
+    moved: list = []
+    near = judge[:8] + (0.5 + 1e-14,) + judge[9:]
+    assert same_within("_judge_kernel", judge, near, 1e-12, moved) and len(moved) == 1
+    assert not same_within("_judge_kernel", judge, near, 0.0, [])  # no tolerance: bit for bit
+    assert not same_within("_judge_kernel", judge, judge[:8] + (0.5 + 1e-9,) + judge[9:], 1e-12, [])
+    assert not same_within("_judge_kernel", judge, judge[:2] + (2.0 + 1e-14,) + judge[3:], 1e-12, [])  # not a clearance
+    metrics = (1.0, np.ones(2), True, True, False, False, 0.25, 3.0, 1.5)
+    assert same_within("_metrics_kernel", metrics, metrics[:6] + (0.25 + 5e-11,) + metrics[7:], 1e-10, moved)
+    assert not same_within("_metrics_kernel", metrics, metrics[:7] + (3.0 + 1e-15 * 4,) + metrics[8:], 1e-10, [])
