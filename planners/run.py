@@ -225,7 +225,8 @@ def warm_steps() -> list[tuple[str, str, Any]]:
     and clearance) compiles last, once its parts are cached.
     """
     from .bezier import _NO_FRACTIONS, _NO_PIECES, _sample_kernel
-    from .validate import _BITS_N, _BITS_S, _NO_JUDGED, CONTACT_TOLERANCE, _clearance_of, _contact_kernel, _sample_classes
+    from .validate import (_BITS_N, _BITS_S, _NO_JUDGED, CONTACT_TOLERANCE, _clearance_of, _contact_kernel,
+                           _sample_classes)
 
     env, path, work = _warm_work()
 

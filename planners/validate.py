@@ -487,8 +487,9 @@ def _splice(iv: np.ndarray, dex: np.ndarray, start: int, count: int, lo: int, hi
 
 
 @numba.njit(cache=True, no_cfunc_wrapper=True)
-def _judge_kernel(ctrl: np.ndarray, deg: np.ndarray, power: np.ndarray, classes: np.ndarray, lo: int, hi: int, dlo: int, dfl: np.ndarray, didx: np.ndarray, dcls: np.ndarray,
-                  dex: np.ndarray, dcs: int, dcn: int, dclear_s: float, dclear_n: float, eps: float):
+def _judge_kernel(ctrl: np.ndarray, deg: np.ndarray, power: np.ndarray, classes: np.ndarray, lo: int, hi: int,
+                  dlo: int, dfl: np.ndarray, didx: np.ndarray, dcls: np.ndarray, dex: np.ndarray, dcs: int, dcn: int,
+                  dclear_s: float, dclear_n: float, eps: float):
     """A curve's samples and all four verdicts' arrays in one call: the rounding and the exact
     validator, each with the safety feature and without (the forbidden classes of
     :data:`planners.grid.FORBIDDEN_BITS`, read from ``classes``: no raster per setting to make).
@@ -531,11 +532,13 @@ def _judge_kernel(ctrl: np.ndarray, deg: np.ndarray, power: np.ndarray, classes:
     if cs == 0:
         if run_s != run_s:
             run_s = _clearance_of(power, classes, _BITS_S, lo, hi, np.inf)
-        clear_s = _clearance_of(power, classes, _BITS_S, hi, n, _clearance_of(power, classes, _BITS_S, zero, lo, run_s))
+        clear_s = _clearance_of(power, classes, _BITS_S, hi, n,
+                                _clearance_of(power, classes, _BITS_S, zero, lo, run_s))
     if cn == 0:
         if run_n != run_n:
             run_n = _clearance_of(power, classes, _BITS_N, lo, hi, np.inf)
-        clear_n = _clearance_of(power, classes, _BITS_N, hi, n, _clearance_of(power, classes, _BITS_N, zero, lo, run_n))
+        clear_n = _clearance_of(power, classes, _BITS_N, hi, n,
+                                _clearance_of(power, classes, _BITS_N, zero, lo, run_n))
     return fl, idx, cls, out, bad_with, bad_without, cs, cn, clear_s, clear_n, run_s, run_n
 
 
