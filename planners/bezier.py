@@ -744,36 +744,17 @@ def _sample_kernel(ctrl: np.ndarray, deg: np.ndarray, power: np.ndarray, lo: int
     fl[p], fl[p + 1] = _point(ctrl, deg, np.int64(0), 0.0)
     k = 1
     for i in range(n):
-        st = steps[i]
-        if lo <= i < hi:
-            for j in range(1, st + 1):
-                idx[k] = i
+        shared = lo <= i < hi
+        for j in range(1, steps[i] + 1):
+            idx[k] = i
+            if shared:
                 fl[tt + k] = dfl[dt + k]
                 fl[p + 2 * k], fl[p + 2 * k + 1] = dfl[dp + 2 * k], dfl[dp + 2 * k + 1]
-                k += 1
-            continue
-        # _point's formulas on the piece's control points held in locals (the stores to ``fl``
-        # might alias ``ctrl`` for the compiler, which then reloads them every sample)
-        x0, y0 = ctrl[i, 0, 0], ctrl[i, 0, 1]
-        x1, y1 = ctrl[i, 1, 0], ctrl[i, 1, 1]
-        x2, y2 = ctrl[i, 2, 0], ctrl[i, 2, 1]
-        if deg[i] == 1:
-            for j in range(1, st + 1):
-                idx[k] = i
-                u = j / st
+            else:
+                u = j / steps[i]
                 fl[tt + k] = u
-                s = 1.0 - u
-                fl[p + 2 * k], fl[p + 2 * k + 1] = s * x0 + u * x2, s * y0 + u * y2
-                k += 1
-        else:
-            for j in range(1, st + 1):
-                idx[k] = i
-                u = j / st
-                fl[tt + k] = u
-                s = 1.0 - u
-                fl[p + 2 * k] = s * s * x0 + 2.0 * s * u * x1 + u * u * x2
-                fl[p + 2 * k + 1] = s * s * y0 + 2.0 * s * u * y1 + u * u * y2
-                k += 1
+                fl[p + 2 * k], fl[p + 2 * k + 1] = _point(ctrl, deg, i, u)
+            k += 1
     return fl, idx, k0, k1, kd
 
 
