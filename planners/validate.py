@@ -67,6 +67,11 @@ CLEARANCE_TOLERANCE = 1e-4
 #: :data:`planners.grid.FORBIDDEN_BITS` with and without the safety feature, as the kernels take them
 #: (int64 values: a literal would compile second versions of the callees).
 _BITS_S, _BITS_N = np.int64(FORBIDDEN_BITS[True]), np.int64(FORBIDDEN_BITS[False])
+#: A clearance above this many CONTACT_TOLERANCEs proves that a curve has no contact, so the judge
+#: kernel does not look for any: a contact is a point within CONTACT_TOLERANCE of a forbidden square
+#: in the max norm (the squares are inflated), so within sqrt(2) of it in the Euclidean one, and the
+#: clearance is exact up to rounding (~1e-14 cells): 4 leaves a margin far above both.
+_CONTACT_FREE = 4.0
 
 _NAN = float("nan")
 _EMPTY2 = np.zeros((0, 2), dtype=np.float64)
@@ -435,7 +440,8 @@ def _sample_classes(fl: np.ndarray, p: int, m: int, classes: np.ndarray, k0: int
                     kd: int):
     """Both validators' classes of the ``m`` points at ``fl[p + 2k], fl[p + 2k + 1]``: rows rounding
     with, without the safety feature, exact (true classes) with, without; and the number of
-    points the rounding validator fails with and without it. Points ``[k0, k1)`` (none for an
+    points the rounding validator fails with and without it, and those the exact one fails
+    (whose true class is not ``ok``: each proves a contact). Points ``[k0, k1)`` (none for an
     empty range) are another curve's from its point ``kd`` on, ``dcls`` its classes: copied.
 
     A point strictly inside one cell's square (the common case) lies in that square alone
@@ -443,7 +449,7 @@ def _sample_classes(fl: np.ndarray, p: int, m: int, classes: np.ndarray, k0: int
     border (or a half-integer tie) take :func:`_cell_pair` of the rounded cell and :func:`_true_class`.
     """
     out = np.empty((4, m), dtype=np.uint8)
-    bad_with = bad_without = 0
+    bad_with = bad_without = hit_with = hit_without = 0
     for k in range(m):
         if k0 <= k < k1:
             j = k + kd - k0
@@ -460,7 +466,9 @@ def _sample_classes(fl: np.ndarray, p: int, m: int, classes: np.ndarray, k0: int
         out[0, k], out[1, k], out[2, k], out[3, k] = a, b, c, d
         bad_with += a != OK
         bad_without += b != OK
-    return out, bad_with, bad_without
+        hit_with += c != OK
+        hit_without += d != OK
+    return out, bad_with, bad_without, hit_with, hit_without
 
 
 @numba.njit(cache=True, no_cfunc_wrapper=True)
@@ -501,6 +509,10 @@ def _judge_kernel(ctrl: np.ndarray, deg: np.ndarray, power: np.ndarray, classes:
     the rounding validator fails; ``floats`` packing the merged contact intervals (c_with×3,
     then c_without×3) and their middle points (c_with×2, c_without×2); a clearance is 0.0 when
     in contact; ``run_*`` the clearance of pieces ``[lo, hi)`` alone (nan if not measured).
+    The contacts are looked for only when a setting may have some: a sample on a forbidden
+    square, or a clearance of at most ``_CONTACT_FREE * eps`` (above it there are none to find,
+    so the results are those of always looking); a sample on the region makes that clearance 0.0
+    without measuring it.
 
     Pieces ``[lo, hi)`` may be another curve's ``[dlo, dlo + hi - lo)`` (``dlo`` -1: none),
     judged before by this kernel (its samples ``dfl``, pieces ``didx``, classes ``dcls``,
@@ -514,31 +526,47 @@ def _judge_kernel(ctrl: np.ndarray, deg: np.ndarray, power: np.ndarray, classes:
     zero = np.int64(0)  # not the literal 0, which would compile second versions of the callees
     c_lo, c_hi = (lo, hi) if dlo >= 0 else (zero, zero)  # the pieces copied
     fl, idx, k0, k1, kd = _sample_kernel(ctrl, deg, power, c_lo, c_hi, dlo, dfl, didx)
-    cls, bad_with, bad_without = _sample_classes(fl, n, idx.shape[0], classes, k0, k1, dcls, kd)
-    raw_s, raw_n = _contact_kernel(power, classes, _BITS_S, _BITS_N, c_lo, c_hi, eps)
-    iv_s, iv_n = _merge(raw_s), _merge(raw_n)
-    if c_lo < c_hi:
-        iv_s = _splice(iv_s, dex, zero, dcs, lo, hi, dlo)
-        iv_n = _splice(iv_n, dex, 3 * dcs, dcn, lo, hi, dlo)
-    cs, cn = iv_s.shape[0], iv_n.shape[0]
-    out = np.empty(5 * (cs + cn))
-    for r in range(cs + cn):
-        iv, q = (iv_s, r) if r < cs else (iv_n, r - cs)
-        out[3 * r], out[3 * r + 1], out[3 * r + 2] = iv[q, 0], iv[q, 1], iv[q, 2]
-        k = 3 * (cs + cn) + 2 * r
-        out[k], out[k + 1] = _point(ctrl, deg, int(iv[q, 0]), 0.5 * (iv[q, 1] + iv[q, 2]))
+    cls, bad_with, bad_without, hit_s, hit_n = _sample_classes(fl, n, idx.shape[0], classes, k0, k1, dcls, kd)
+    # Which settings can have contacts: a sample on a forbidden square (its true class) proves one,
+    # and then the clearance is 0.0, not measured; else the clearance decides (_CONTACT_FREE): the
+    # contact kernel runs only when a setting may have some, and then as ever (both settings).
     run_s, run_n = (dclear_s, dclear_n) if dlo >= 0 else (np.nan, np.nan)
     clear_s = clear_n = 0.0
-    if cs == 0:
+    if hit_s == 0:
         if run_s != run_s:
             run_s = _clearance_of(power, classes, _BITS_S, lo, hi, np.inf)
         clear_s = _clearance_of(power, classes, _BITS_S, hi, n,
                                 _clearance_of(power, classes, _BITS_S, zero, lo, run_s))
-    if cn == 0:
+    if hit_n == 0:
         if run_n != run_n:
             run_n = _clearance_of(power, classes, _BITS_N, lo, hi, np.inf)
         clear_n = _clearance_of(power, classes, _BITS_N, hi, n,
                                 _clearance_of(power, classes, _BITS_N, zero, lo, run_n))
+    cs = cn = zero
+    out = np.empty(0)
+    if hit_s or hit_n or clear_s <= _CONTACT_FREE * eps or clear_n <= _CONTACT_FREE * eps:
+        raw_s, raw_n = _contact_kernel(power, classes, _BITS_S, _BITS_N, c_lo, c_hi, eps)
+        iv_s, iv_n = _merge(raw_s), _merge(raw_n)
+        if c_lo < c_hi:
+            iv_s = _splice(iv_s, dex, zero, dcs, lo, hi, dlo)
+            iv_n = _splice(iv_n, dex, 3 * dcs, dcn, lo, hi, dlo)
+        cs, cn = iv_s.shape[0], iv_n.shape[0]
+        out = np.empty(5 * (cs + cn))
+        for r in range(cs + cn):
+            iv, q = (iv_s, r) if r < cs else (iv_n, r - cs)
+            out[3 * r], out[3 * r + 1], out[3 * r + 2] = iv[q, 0], iv[q, 1], iv[q, 2]
+            k = 3 * (cs + cn) + 2 * r
+            out[k], out[k + 1] = _point(ctrl, deg, int(iv[q, 0]), 0.5 * (iv[q, 1] + iv[q, 2]))
+    # a clearance is 0.0 in contact; a sample on the region without a contact cannot be (the contact
+    # kernel finds every point of the closed region), but would be measured rather than trusted
+    if cs:
+        clear_s = 0.0
+    elif hit_s:  # pragma: no cover - see above
+        clear_s = _clearance_of(power, classes, _BITS_S, zero, n, np.inf)
+    if cn:
+        clear_n = 0.0
+    elif hit_n:  # pragma: no cover - see above
+        clear_n = _clearance_of(power, classes, _BITS_N, zero, n, np.inf)
     return fl, idx, cls, out, bad_with, bad_without, cs, cn, clear_s, clear_n, run_s, run_n
 
 

@@ -170,13 +170,15 @@ def test_one_pass_gives_both_validators_classes_on_borders_ties_and_inside():
     mixed = np.column_stack([rng.choice(halves, 200), rng.uniform(-1.0, 5.0, 200)])
     pts = np.concatenate([inside, grid, mixed, mixed[:, ::-1]])
     fl = np.concatenate([rng.random(3), pts.ravel()])
-    cls, bad_with, bad_without = _sample_classes(fl, 3, len(pts), env.classes, 0, 0, _NO_JUDGED[3], 0)
+    cls, bad_with, bad_without, hit_with, hit_without = _sample_classes(fl, 3, len(pts), env.classes, 0, 0,
+                                                                        _NO_JUDGED[3], 0)
     for safety, row in ((True, 0), (False, 1)):
         want = _rounding_oracle(env, pts, safety)
         assert np.array_equal(cls[row], want), safety
         assert (bad_with, bad_without)[row] == int(np.count_nonzero(want))
         truth = np.array([_true_class_oracle(env, x, y, safety) for x, y in pts], dtype=np.uint8)
         assert np.array_equal(cls[2 + row], truth), safety
+        assert (hit_with, hit_without)[row] == int(np.count_nonzero(truth))  # what proves a contact
     assert len(grid) > 200 and np.any(cls[0] != cls[2])  # the borders did make the validators differ
 
 

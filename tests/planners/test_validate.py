@@ -142,6 +142,28 @@ def test_exact_is_conservative_within_the_contact_tolerance():
     assert v.contact_intervals.shape == (1, 3)
 
 
+@pytest.mark.parametrize("dist,touches", [(1.2e-9, True), (1.4e-9, True), (5e-9, False), (1e-6, False)])
+def test_exact_diagonal_near_miss_of_a_corner_within_the_inflated_square(dist, touches):
+    """A line past the corner (1.5, 1.5) of blocked (1, 1) at Euclidean distance ``dist``, along the
+    other diagonal: its nearest point is ``dist/sqrt(2)`` from the corner in x and in y, so within
+    the square inflated by CONTACT_TOLERANCE (1e-9) for ``dist`` < sqrt(2)e-9 although more than
+    1e-9 from the square. The judge looks for contacts only when the clearance is small
+    (validate._CONTACT_FREE): skipping them for clearances above 1e-9 would call these free."""
+    env = Environment.from_ascii(ART_3x3, buffer=0)
+    d = dist / math.sqrt(2.0)
+    t = _traj([[0.6 + d, 2.4 + d], [2.4 + d, 0.6 + d]])
+    ev = ExactValidator(env)
+    raw = ev.contact_intervals(t)  # the contact kernel alone, always run
+    assert (len(raw) > 0) == touches
+    for v in ev.verdicts(t):
+        assert v.ok is (not touches)
+        np.testing.assert_array_equal(v.contact_intervals, raw)
+        if touches:
+            assert v.clearance == 0.0
+        else:
+            assert v.clearance == pytest.approx(dist, rel=1e-6)
+
+
 def test_exact_line_through_a_corner_only():
     # y = x/3 passes exactly through (1.5, 0.5), the corner of blocked (1,1)
     env = Environment.from_ascii("....\n.#..\n....")
