@@ -513,10 +513,11 @@ class Trajectory(_LazyPieces, ValueEq):
         ``lengths``, when given, what :meth:`_adopt_samples` kept for the same pieces); ``pieces``
         taken from ``built`` when first asked for (:class:`_LazyPieces`)."""
         self = object.__new__(cls)
-        self.__dict__.update(approach=approach, path=path, _b=built, fractions=built.fractions,
-                             iterations=int(iterations), converged=None if converged is None else bool(converged),
-                             history=tuple(history), driver=driver, _ctrl=built.ctrl, _deg=built.deg,
-                             _power=built.power, _samples=samples, _lengths=lengths)
+        object.__setattr__(self, "__dict__", {  # a dict display: cheaper than filling the instance's own
+            "approach": approach, "path": path, "_b": built, "fractions": built.fractions,
+            "iterations": int(iterations), "converged": None if converged is None else bool(converged),
+            "history": tuple(history), "driver": driver, "_ctrl": built.ctrl, "_deg": built.deg,
+            "_power": built.power, "_samples": samples, "_lengths": lengths})
         return self
 
     # ------------------------------------------------------------------ basics

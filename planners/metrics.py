@@ -535,9 +535,10 @@ def _shape_metrics(traj: Trajectory, poly: np.ndarray, lengths: np.ndarray | Non
     if length != length or heading != heading:  # more than 128 pieces: numpy's own sums (_np_sum)
         length, heading = traj.length, float(fl[4 * j:4 * j + j + 1].sum() + fl[5 * j + 1:].sum())
     m = object.__new__(ShapeMetrics)
-    m.__dict__.update(length=length, max_curvature=kmax, total_heading_change=heading, max_deviation=dev,
-                      joint_gap=fl[:j], joint_tangent_jump=fl[j:2 * j], joint_speed_ratio=fl[2 * j:3 * j],
-                      joint_curvature_jump=fl[3 * j:4 * j], g1=g1, c1=c1, g2=g2, c2=c2)
+    object.__setattr__(m, "__dict__", {  # a dict display: cheaper than filling the instance's own
+        "length": length, "max_curvature": kmax, "total_heading_change": heading, "max_deviation": dev,
+        "joint_gap": fl[:j], "joint_tangent_jump": fl[j:2 * j], "joint_speed_ratio": fl[2 * j:3 * j],
+        "joint_curvature_jump": fl[3 * j:4 * j], "g1": g1, "c1": c1, "g2": g2, "c2": c2})
     return m
 
 

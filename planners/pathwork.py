@@ -66,6 +66,7 @@ class _Curve:
 #: The fixed approaches whose curves differ on the first and the last segment only (no inserted
 #: points there, or the same as on the others): all their other pieces are the same, bit for bit.
 _PARTNERS = {"bezier1": "bezier3", "bezier3": "bezier1", "bezier2": "bezier4", "bezier4": "bezier2"}
+_new, _put = object.__new__, object.__setattr__
 
 
 class PathWork:
@@ -176,7 +177,14 @@ class PathWork:
     def trajectory(self, approach: str, built: _Built, **kw) -> Trajectory:
         """A :class:`Trajectory` of this path on ``built`` (from :meth:`build`), sharing its samples."""
         curve = self._of_ctrl[id(built.ctrl)]
-        return Trajectory._built(approach, self.path, built, samples=curve.samples, lengths=curve.lengths, **kw)
+        if kw:
+            return Trajectory._built(approach, self.path, built, samples=curve.samples, lengths=curve.lengths, **kw)
+        t = _new(Trajectory)  # a plain approach's: Trajectory._built's fields, without its keyword call
+        _put(t, "__dict__", {"approach": approach, "path": self.path, "_b": built, "fractions": built.fractions,
+                             "iterations": 0, "converged": None, "history": (), "driver": None, "_ctrl": built.ctrl,
+                             "_deg": built.deg, "_power": built.power, "_samples": curve.samples,
+                             "_lengths": curve.lengths})
+        return t
 
     def _curve(self, traj: Trajectory) -> _Curve | None:
         ctrl = traj._ctrl  # type: ignore[attr-defined]

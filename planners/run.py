@@ -180,8 +180,8 @@ def _approach(work: PathWork, name: str, driver: str | None, timing: dict[str, f
     timing["metrics_s"] += t4 - t3
     rec = object.__new__(ApproachRecord)  # a frozen dataclass's __init__ costs a microsecond
     # VERDICT_KEYS' order: rounding, exact; with, without
-    rec.__dict__.update(trajectory=traj, metrics=metrics, verdicts={_RW: rounding[0], _RN: rounding[1],
-                                                                    _EW: exact[0], _EN: exact[1]})
+    object.__setattr__(rec, "__dict__", {"trajectory": traj, "metrics": metrics, "verdicts": {
+        _RW: rounding[0], _RN: rounding[1], _EW: exact[0], _EN: exact[1]}})
     return rec
 
 

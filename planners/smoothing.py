@@ -172,7 +172,8 @@ def _step(iteration: int, built, tightened: np.ndarray, ok: bool) -> AdaptiveSte
     read-only int64), without ``__post_init__``: a plain function, cheaper than a class method; its
     pieces are ``built``'s, taken when first asked for (:class:`planners.bezier._LazyPieces`)."""
     step = object.__new__(AdaptiveStep)
-    step.__dict__.update(iteration=iteration, _b=built, fractions=built.fractions, tightened=tightened, ok=bool(ok))
+    object.__setattr__(step, "__dict__", {"iteration": iteration, "_b": built, "fractions": built.fractions,
+                                          "tightened": tightened, "ok": bool(ok)})
     return step
 
 

@@ -128,12 +128,15 @@ class Verdict(ValueEq):
 
 
 def _verdict(validator: str, safety: bool, ok: bool, points: np.ndarray, point_classes: np.ndarray,
-             clearance: float, contacts: np.ndarray, contact_intervals: np.ndarray, new=object.__new__) -> Verdict:
+             clearance: float, contacts: np.ndarray, contact_intervals: np.ndarray, new=object.__new__,
+             put=object.__setattr__) -> Verdict:
     """A verdict from kernel output, trusted: read-only arrays of the right dtypes and shapes (no
-    ``__post_init__``; a plain function, since a class method's call costs as much as the object)."""
+    ``__post_init__``; a plain function, since a class method's call costs as much as the object;
+    its ``__dict__`` a dict display, cheaper than filling the instance's own)."""
     v = new(Verdict)
-    v.__dict__.update(validator=validator, safety=safety, ok=ok, points=points, point_classes=point_classes,
-                      clearance=clearance, contacts=contacts, contact_intervals=contact_intervals)
+    put(v, "__dict__", {"validator": validator, "safety": safety, "ok": ok, "points": points,
+                        "point_classes": point_classes, "clearance": clearance, "contacts": contacts,
+                        "contact_intervals": contact_intervals})
     return v
 
 
