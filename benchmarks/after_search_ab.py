@@ -131,9 +131,12 @@ def after_cpu(mod, env, path) -> float:
     run = mod.run
     timing = dict.fromkeys(AFTER, 0.0)
     c = time.process_time()
-    work = run.PathWork(env, path, run.ExactValidator(env))
-    for name, driver in run.DEFAULT_SMOOTHINGS:
-        run._approach(work, name, driver, timing)
+    if hasattr(run, "_after_search"):  # make_run's own code for it
+        run._after_search(env, path, run.DEFAULT_SMOOTHINGS, timing)
+    else:  # before it had a function of its own: make_run's loop
+        work = run.PathWork(env, path, run.ExactValidator(env))
+        for name, driver in run.DEFAULT_SMOOTHINGS:
+            run._approach(work, name, driver, timing)
     return time.process_time() - c
 
 

@@ -125,13 +125,7 @@ def make_run(
     timing = {"search_s": res.runtime_s, "search_wall_s": clock() - t0,
               "smooth_s": 0.0, "rounding_s": 0.0, "exact_s": 0.0, "metrics_s": 0.0}
     pairs = DEFAULT_SMOOTHINGS if approaches is None else as_smoothings(approaches)
-    records = []
-    if res.found:
-        t = clock()
-        work = PathWork(env, res.path, ExactValidator(env))  # shared by every approach: see planners.pathwork
-        timing["exact_s"] += clock() - t
-        for name, driver in pairs:
-            records.append(_approach(work, name, driver, timing))
+    records = _after_search(env, res.path, pairs, timing) if res.found else []
     timing["total_s"] = clock() - t0
     rid = run_id or run_id_for(env, start, goal, algorithm, weights, risk)
     return Run(
@@ -148,6 +142,17 @@ def make_run(
         config=dict(config or {}),
         timing=timing,
     )
+
+
+def _after_search(env: Environment, path: np.ndarray, pairs: Sequence[tuple[str, str | None]],
+                  timing: dict[str, float]) -> list[ApproachRecord]:
+    """:func:`make_run`'s work after the search: the records of ``pairs`` (canonical) on ``path``,
+    each phase's seconds added to ``timing`` (``benchmarks.after_search_ab`` times this)."""
+    clock = time.perf_counter
+    t = clock()
+    work = PathWork(env, path, ExactValidator(env))  # shared by every approach: see planners.pathwork
+    timing["exact_s"] += clock() - t
+    return [_approach(work, name, driver, timing) for name, driver in pairs]
 
 
 def _approach(work: PathWork, name: str, driver: str | None, timing: dict[str, float]) -> ApproachRecord:
