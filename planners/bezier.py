@@ -336,10 +336,16 @@ _NO_PIECES = readonly(np.zeros(0, dtype=np.int64))
 def _construct(path: np.ndarray, F: np.ndarray, counts: np.ndarray, fractions: tuple | None = None) -> _Built:
     """:func:`construct` of a C-contiguous int64 path and flat fractions (``counts[s]`` for segment ``s``).
 
-    ``F`` becomes the (read-only) base of the used fractions: the caller hands it over.
-    ``fractions``: the per-segment fractions the construction uses, when the caller knows them
-    already (a plain approach's rule: the same values as the views of ``F`` made here otherwise).
+    ``F`` becomes the (read-only) base of the used fractions: the caller hands it over (it may be
+    read-only already: :func:`planners.pathwork._plain_rows`' are shared). ``fractions``: the
+    per-segment fractions the construction uses, when the caller knows them already (a plain
+    approach's rule: the same values as the views of ``F`` made here otherwise). The kernel takes
+    ``F`` and ``counts`` read-only, whoever made them: one compiled version.
     """
+    F.setflags(write=False)
+    if counts.flags.writeable:  # perhaps the caller's own array: a read-only view of it
+        counts = counts.view()
+        counts.setflags(write=False)
     err, seg, fl, ints, m, n = _construct_kernel(path, F, counts)
     if err:
         if err == 1:
@@ -350,8 +356,7 @@ def _construct(path: np.ndarray, F: np.ndarray, counts: np.ndarray, fractions: t
     fl.setflags(write=False)
     ints.setflags(write=False)
     c = 6 * n
-    if fractions is None:  # views of F, so F is read-only from now on
-        F.setflags(write=False)  # C-contiguous float64 already (the kernel took it)
+    if fractions is None:  # views of F (read-only)
         r = ints[2 * n:].tolist()
         k = len(r) // 2
         fractions = tuple([F[a:b] if a < b else _NO_FRACTIONS for a, b in zip(r[:k], r[k:])])

@@ -66,6 +66,35 @@ class _Curve:
 #: The fixed approaches whose curves differ on the first and the last segment only (no inserted
 #: points there, or the same as on the others): all their other pieces are the same, bit for bit.
 _PARTNERS = {"bezier1": "bezier3", "bezier3": "bezier1", "bezier2": "bezier4", "bezier4": "bezier2"}
+
+
+def _plain_rows(approach: str, nseg: int) -> tuple[np.ndarray, np.ndarray, tuple, int, int, bytes]:
+    """A fixed approach's flat fractions and counts on a path of ``nseg`` segments, none of zero
+    length (``1 < nseg <= _ROW``), sliced from constant rows (the same arrays as
+    :func:`planners.bezier.flat_plain_fractions`', cheaper than its rule; read-only, shared by the
+    runs of paths of ``nseg`` segments: :data:`_ROWS_OF`); its per-segment fractions; the run
+    ``[lo, hi)`` of its pieces that its partner has too (none if ``hi <= lo``): after the corner
+    piece at P1 (and, with points on the first segment, its k linear pieces), the ``k*nseg - 2k - 1``
+    pieces from the first inserted point of segment 1 to the last of segment nseg-2; and the curve's
+    key in :attr:`PathWork._curves` (the arrays' bytes)."""
+    f = _HALF if approach in ("bezier1", "bezier3") else _QUARTERS
+    k = f.size
+    ends = approach in ("bezier1", "bezier2")  # no points on the first and the last segment
+    w = nseg - 2 if ends else nseg
+    F = _FRACTION_ROWS[k][:k * w].copy()
+    C = _COUNT_ROWS[k][:nseg].copy()
+    if ends:
+        C[0] = C[-1] = 0
+        fractions = (_NO_FRACTIONS, *(f,) * w, _NO_FRACTIONS)
+    else:
+        fractions = (f,) * nseg
+    lo = 1 if ends else k + 1
+    return readonly(F), readonly(C), fractions, lo, lo + k * nseg - 2 * k - 1, F.tobytes() + C.tobytes()
+
+
+#: :func:`_plain_rows` by (approach, segments), for paths of up to _KEEP_ROWS segments (~1.5 us a curve saved).
+_ROWS_OF: dict[tuple[str, int], tuple] = {}
+_KEEP_ROWS = 256
 _new, _put = object.__new__, object.__setattr__
 
 
@@ -120,9 +149,12 @@ class PathWork:
         curve = self._curves.get(F.tobytes() + counts.tobytes())
         return curve.built if curve is not None else self._new_curve(F.copy(), counts, None)
 
-    def _new_curve(self, F: np.ndarray, counts: np.ndarray, fractions: tuple | None) -> _Built:
-        """Construct the curve of ``F`` (handed over: fresh, C-contiguous float64) and ``counts`` (int64)."""
-        key = F.tobytes() + counts.tobytes()
+    def _new_curve(self, F: np.ndarray, counts: np.ndarray, fractions: tuple | None, key: bytes | None = None
+                   ) -> _Built:
+        """Construct the curve of ``F`` (handed over: fresh, or read-only; C-contiguous float64) and
+        ``counts`` (int64); ``key``: their bytes, when known."""
+        if key is None:
+            key = F.tobytes() + counts.tobytes()
         curve = self._curves.get(key)
         if curve is None:
             curve = self._curves[key] = _Curve(_construct(self.path, F, counts, fractions))
@@ -143,31 +175,21 @@ class PathWork:
         sliced from constant rows instead (the same arrays, cheaper than the rule's)."""
         built = self._named.get(approach)
         if built is None:
-            f = _HALF if approach in ("bezier1", "bezier3") else _QUARTERS
-            k = f.size
-            ends = approach in ("bezier1", "bezier2")  # no points on the first and the last segment
             nseg = len(self.path) - 1
-            shared = 0
             if 1 < nseg == len(self._segs) and nseg <= _ROW:  # no zero-length segment (a search's path): slices
-                w = nseg - 2 if ends else nseg
-                F = _FRACTION_ROWS[k][:k * w].copy()
-                C = _COUNT_ROWS[k][:nseg].copy()
-                if ends:
-                    C[0] = C[-1] = 0
-                    fractions = (_NO_FRACTIONS, *(f,) * w, _NO_FRACTIONS)
-                else:
-                    fractions = (f,) * nseg
-                # the pieces from the first inserted point of segment 1 to the last of segment nseg-2,
-                # which the partner has too: after the corner piece at P1 (and, with points on the
-                # first segment, its k linear pieces), k*nseg - 2k - 1 of them
-                shared = k * nseg - 2 * k - 1
+                rows = _ROWS_OF.get((approach, nseg))
+                if rows is None:
+                    rows = _plain_rows(approach, nseg)
+                    if nseg <= _KEEP_ROWS:
+                        _ROWS_OF[approach, nseg] = rows
+                F, C, fractions, lo, hi, key = rows
             else:  # zero-length segments, a lone segment or a very long path: the rule itself (fresh arrays)
                 F, C = flat_plain_fractions(approach, self.segments, max(nseg, 0))
-                fractions = None  # the construction's views of F
-            built = self._named[approach] = self._new_curve(F, C, fractions)
-            if shared > 0:
-                lo = 1 if ends else k + 1
-                self._of_ctrl[id(built.ctrl)].shares = (_PARTNERS[approach], lo, lo + shared)
+                fractions = key = None  # the construction's views of F
+                lo = hi = 0
+            built = self._named[approach] = self._new_curve(F, C, fractions, key)
+            if hi > lo:
+                self._of_ctrl[id(built.ctrl)].shares = (_PARTNERS[approach], lo, hi)
         return built
 
     def is_path(self, path: object) -> bool:
