@@ -208,6 +208,18 @@ class PathWork:
                              "_lengths": curve.lengths})
         return t
 
+    def _adapted(self, approach: str, built: _Built, iterations: int, converged: bool, history: tuple,
+                 driver: str) -> Trajectory:
+        """:meth:`trajectory` of an adaptive approach's result, trusted (``iterations`` an int,
+        ``converged`` a bool, ``history`` a tuple): its fields without the keyword call."""
+        curve = self._of_ctrl[id(built.ctrl)]
+        t = _new(Trajectory)
+        _put(t, "__dict__", {"approach": approach, "path": self.path, "_b": built, "fractions": built.fractions,
+                             "iterations": iterations, "converged": converged, "history": history, "driver": driver,
+                             "_ctrl": built.ctrl, "_deg": built.deg, "_power": built.power, "_samples": curve.samples,
+                             "_lengths": curve.lengths})
+        return t
+
     def _curve(self, traj: Trajectory) -> _Curve | None:
         ctrl = traj._ctrl  # type: ignore[attr-defined]
         curve = self._of_ctrl.get(id(ctrl))

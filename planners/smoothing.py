@@ -155,7 +155,7 @@ def _adaptive(work: PathWork, driver: str, safety: bool, max_iterations: int) ->
         built = work.named(("equal", 2 + it), lambda: _equal_fractions(work, 2 + it))
         ok = work.verdict_of(built, driver, safety).ok
         history.append(_step(it, built, work.corners, ok))
-    return work.trajectory("adaptive", built, iterations=it, converged=ok, history=tuple(history), driver=driver)
+    return work._adapted("adaptive", built, it, bool(ok), tuple(history), driver)
 
 
 def _first_step(work: PathWork, ok: bool) -> AdaptiveStep:
@@ -236,5 +236,4 @@ def _adaptive_corner(work: PathWork, driver: str, safety: bool, max_iterations: 
             built = work.named(("corner", tuple(level)), lambda: _corner_fractions(work, level))
             verdict = work.verdict_of(built, driver, safety)
             history.append(_step(it, built, readonly(np.array(failing, dtype=np.int64)), verdict.ok))
-    return work.trajectory("adaptive_corner", built, iterations=it, converged=verdict.ok, history=tuple(history),
-                           driver=driver)
+    return work._adapted("adaptive_corner", built, it, bool(verdict.ok), tuple(history), driver)
