@@ -134,8 +134,8 @@ def _subarc(ctrl: np.ndarray, i: int, t0: float, t1: float, poly: np.ndarray, se
 
 
 @numba.njit(cache=True, no_cfunc_wrapper=True)
-def _piece_bound(ctrl: np.ndarray, i: int, poly: np.ndarray, seg: np.ndarray,
-                 out: np.ndarray) -> tuple[float, float, float, int]:
+def _piece_bound(ctrl: np.ndarray, i: int, poly: np.ndarray, seg: np.ndarray, out: np.ndarray,
+                 start: int) -> tuple[float, float, float, int, int]:
     """:func:`_subarc` of the whole piece ``i`` over every segment of ``poly`` — ``f(P(0))``,
     ``f(P(1))`` and the bound ``ub`` — and the segments that can attain a minimum of
     :func:`_hull_bound` on a sub-arc of the piece (written to ``out``; their count returned).
@@ -145,7 +145,11 @@ def _piece_bound(ctrl: np.ndarray, i: int, poly: np.ndarray, seg: np.ndarray,
     far cannot attain them and is not evaluated, so the minima are those over every segment, to
     the bit. A sub-arc's control triangle lies in the piece's, so its three minima are at most
     ``ub``, and a segment farther than ``ub`` from the box attains none (with the same margin):
-    the others are ``out``. ``seg[j]``: segment ``j``'s start, vector and squared length.
+    the others are ``out``, in segment order. ``seg[j]``: segment ``j``'s start, vector and squared
+    length. The segments are visited from ``start`` on (round to it): from one near the piece,
+    the minima are small early and most others' gaps exceed them (the previous piece's end's
+    nearest, the fifth value returned, is this piece's start's); which segments are evaluated
+    changes, the minima and ``out`` do not.
     """
     x_lo = min(ctrl[i, 0, 0], min(ctrl[i, 1, 0], ctrl[i, 2, 0]))
     x_hi = max(ctrl[i, 0, 0], max(ctrl[i, 1, 0], ctrl[i, 2, 0]))
@@ -156,11 +160,16 @@ def _piece_bound(ctrl: np.ndarray, i: int, poly: np.ndarray, seg: np.ndarray,
     mx, my = _blossom(ctrl, i, 0.0, 1.0)
     bx, by = _blossom(ctrl, i, 1.0, 1.0)
     k = poly.shape[0]
+    nseg = max(k - 1, 1)
     fa = np.inf
     fb = np.inf
     ub = np.inf
+    jb = start
     m = 0
-    for j in range(max(k - 1, 1)):
+    for q in range(nseg):
+        j = start + q
+        if j >= nseg:
+            j -= nseg
         e = min(j + 1, k - 1)
         gx = max(0.0, max(min(poly[j, 0], poly[e, 0]) - x_hi, x_lo - max(poly[j, 0], poly[e, 0])) - slack)
         gy = max(0.0, max(min(poly[j, 1], poly[e, 1]) - y_hi, y_lo - max(poly[j, 1], poly[e, 1])) - slack)
@@ -169,6 +178,8 @@ def _piece_bound(ctrl: np.ndarray, i: int, poly: np.ndarray, seg: np.ndarray,
             da = _seg_d2(ax, ay, seg, j)
             db = _seg_d2(bx, by, seg, j)
             fa = min(fa, da)
+            if db < fb:
+                jb = j
             fb = min(fb, db)
             ub = min(ub, max(max(da, _seg_d2(mx, my, seg, j)), db))
         # keep every segment that may be near (ub only falls: pruned again below)
@@ -186,7 +197,14 @@ def _piece_bound(ctrl: np.ndarray, i: int, poly: np.ndarray, seg: np.ndarray,
         if not gx * gx + gy * gy > lim * lim:
             out[n] = j
             n += 1
-    return np.sqrt(fa), np.sqrt(fb), ub, n
+    for q in range(1, n):  # in segment order (insertion sort: a few, and no sort kernel to compile)
+        j = out[q]
+        r = q
+        while r > 0 and out[r - 1] > j:
+            out[r] = out[r - 1]
+            r -= 1
+        out[r] = j
+    return np.sqrt(fa), np.sqrt(fb), ub, n, jb
 
 
 @numba.njit(cache=True, no_cfunc_wrapper=True)
@@ -366,8 +384,9 @@ def _max_deviation_kernel(ctrl: np.ndarray, power: np.ndarray, poly: np.ndarray,
         seg[j, 2] = poly[e, 0] - poly[j, 0]
         seg[j, 3] = poly[e, 1] - poly[j, 1]
         seg[j, 4] = seg[j, 2] * seg[j, 2] + seg[j, 3] * seg[j, 3]
-    for i in range(n):
-        fa, fb, ub, nnear[i] = _piece_bound(ctrl, i, poly, seg, near[i])
+    jb = np.int64(0)
+    for i in range(n):  # each piece's segments visited from the one nearest the previous piece's end
+        fa, fb, ub, nnear[i], jb = _piece_bound(ctrl, i, poly, seg, near[i], jb)
         best = max(best, fa, fb)
         heapq.heappush(heap, (-ub, i, 0.0, 1.0))
     act = np.empty(nseg, dtype=np.int64)  # _interval_max's scratch: the segments it keeps, their quadratics

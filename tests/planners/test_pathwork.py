@@ -263,9 +263,16 @@ def test_piece_bound_is_the_bound_over_every_segment_and_keeps_what_sub_arcs_nee
     seg = np.column_stack([poly[:-1], np.diff(poly, axis=0)])
     seg = np.column_stack([seg, seg[:, 2] ** 2 + seg[:, 3] ** 2])
     for i in range(8):
-        fa, fb, ub, m = _piece_bound(ctrl, i, poly, seg, near)
-        assert (fa, fb, ub) == _subarc(ctrl, i, 0.0, 1.0, poly, every, nseg)
-        assert m >= 1 and np.all(np.diff(near[:m]) > 0)
+        first = None
+        for start in range(nseg):  # whichever segment the visit starts from: the same bound and near set
+            fa, fb, ub, m, jb = _piece_bound(ctrl, i, poly, seg, near, start)
+            assert (fa, fb, ub) == _subarc(ctrl, i, 0.0, 1.0, poly, every, nseg)
+            assert m >= 1 and np.all(np.diff(near[:m]) > 0)
+            assert fb == min(_subarc(ctrl, i, 1.0, 1.0, poly, np.array([j]), 1)[1] for j in range(nseg))
+            assert fb == _subarc(ctrl, i, 1.0, 1.0, poly, np.array([jb]), 1)[1]  # jb: a segment nearest P(1)
+            if first is None:
+                first = near[:m].copy()
+            assert np.array_equal(near[:m], first), start
         for t0, t1 in rng.random((20, 2)):
             lo, hi = min(t0, t1), max(t0, t1)
             assert _subarc(ctrl, i, lo, hi, poly, near[:m].copy(), m) == _subarc(ctrl, i, lo, hi, poly, every, nseg)
