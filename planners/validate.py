@@ -993,26 +993,29 @@ def _judge(ev: ExactValidator, traj: Trajectory, lo: int = 0, hi: int = 0, judge
     fl, idx, cls, ex, bad_with, bad_without, cs, cn, clear_s, clear_n, run_s, run_n = _judge_kernel(
         traj._ctrl, traj._deg, traj._power, ev.env.classes, lo, hi,  # type: ignore[attr-defined]
         *(judged if judged is not None else _NO_JUDGED), CONTACT_TOLERANCE)
-    for a in (fl, idx, cls, ex):  # what a curve sharing pieces with this one takes: read-only, as _NO_JUDGED
-        a.setflags(write=False)
+    fl.setflags(write=False)  # what a curve sharing pieces with this one takes: read-only, as _NO_JUDGED
+    idx.setflags(write=False)
+    cls.setflags(write=False)
+    ex.setflags(write=False)
     pts = traj._adopt_samples(fl, idx)
     kept = (lo, fl, idx, cls, ex, cs, cn, run_s, run_n)
     r_with, r_without, e_with, e_without = cls
     rounding = (_verdict("rounding", True, bad_with == 0, pts, r_with, _NAN, _EMPTY2, _EMPTY3),
                 _verdict("rounding", False, bad_without == 0, pts, r_without, _NAN, _EMPTY2, _EMPTY3))
-    if cs == 0 and cn == 0:  # free either way: no contacts to unpack
-        return rounding, (_verdict("exact", True, True, pts, e_with, _free(clear_s), _EMPTY2, _EMPTY3),
-                          _verdict("exact", False, True, pts, e_without, _free(clear_n), _EMPTY2, _EMPTY3)), kept
-    m = 3 * (cs + cn)
-    iv = (ex[:3 * cs].reshape(cs, 3), ex[3 * cs:m].reshape(cn, 3))
-    mid = (ex[m:m + 2 * cs].reshape(cs, 2), ex[m + 2 * cs:].reshape(cn, 2))
-    exact = []
-    for k, (c, clear, row) in enumerate(((cs, clear_s, e_with), (cn, clear_n, e_without))):
-        if c == 0:
-            exact.append(_verdict("exact", k == 0, True, pts, row, _free(clear), _EMPTY2, _EMPTY3))
-        else:
-            exact.append(_verdict("exact", k == 0, False, pts, row, 0.0, mid[k], iv[k]))
-    return rounding, (exact[0], exact[1]), kept
+    # floats: the contact intervals (cs×3, then cn×3), then their middle points (cs×2, cn×2)
+    if cs == 0:
+        e_s = _verdict("exact", True, True, pts, e_with, _free(clear_s), _EMPTY2, _EMPTY3)
+    else:
+        m = 3 * (cs + cn)
+        e_s = _verdict("exact", True, False, pts, e_with, 0.0, ex[m:m + 2 * cs].reshape(cs, 2),
+                       ex[:3 * cs].reshape(cs, 3))
+    if cn == 0:
+        e_n = _verdict("exact", False, True, pts, e_without, _free(clear_n), _EMPTY2, _EMPTY3)
+    else:
+        m = 3 * (cs + cn)
+        e_n = _verdict("exact", False, False, pts, e_without, 0.0, ex[m + 2 * cs:].reshape(cn, 2),
+                       ex[3 * cs:m].reshape(cn, 3))
+    return rounding, (e_s, e_n), kept
 
 
 def _free(clear: float) -> float:
