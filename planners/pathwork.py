@@ -5,7 +5,8 @@ The approaches of a run smooth the same grid path, and many of them make the sam
 its driver), which often pass at once. A :class:`PathWork` holds, for one environment and
 one path:
 
-* the environment's exact-validator geometry (one :class:`~planners.validate.ExactValidator`);
+* the environment's exact-validator geometry (one :class:`~planners.validate.ExactValidator`, made
+  only if asked for: the judge kernel reads the environment's classes alone);
 * every set of inserted points asked for, constructed once (:func:`planners.bezier._construct`);
 * per distinct curve: its samples with both rounding verdicts and both exact verdicts (one
   compiled kernel call, :func:`planners.validate.judge`, the first time any of them is asked
@@ -29,7 +30,7 @@ import numpy as np
 from .arrays import readonly
 from .bezier import _HALF, _NO_FRACTIONS, _QUARTERS, Trajectory, _Built, _construct, as_path, flat_plain_fractions
 from .metrics import ShapeMetrics, _shape_metrics, shape_metrics
-from .validate import ExactValidator, Verdict, _judge, judge, rounding_verdicts
+from .validate import ExactValidator, Verdict, _judge, rounding_verdicts
 
 if TYPE_CHECKING:  # pragma: no cover
     from .grid import Environment
@@ -232,12 +233,12 @@ class PathWork:
         takes the results for the pieces it shares with a partner judged before)."""
         if curve.rounding is None:
             if curve.shares is None:
-                curve.rounding, curve.exact = judge(self.exact, traj)
+                curve.rounding, curve.exact = _judge(self.env.classes, traj)[:2]
             else:
                 partner, lo, hi = curve.shares
                 other = self._named.get(partner)
                 judged = None if other is None else self._of_ctrl[id(other.ctrl)].judged
-                curve.rounding, curve.exact, curve.judged = _judge(self.exact, traj, lo, hi, judged)
+                curve.rounding, curve.exact, curve.judged = _judge(self.env.classes, traj, lo, hi, judged)
             curve.samples, curve.lengths = traj._samples, traj._lengths  # type: ignore[attr-defined]
         return curve
 

@@ -150,7 +150,7 @@ def _after_search(env: Environment, path: np.ndarray, pairs: Sequence[tuple[str,
     each phase's seconds added to ``timing`` (``benchmarks.after_search_ab`` times this)."""
     clock = time.perf_counter
     t = clock()
-    work = PathWork(env, path, ExactValidator(env))  # shared by every approach: see planners.pathwork
+    work = PathWork(env, path)  # shared by every approach (see planners.pathwork); no ExactValidator needed
     timing["exact_s"] += clock() - t
     return [_approach(work, name, driver, timing) for name, driver in pairs]
 

@@ -972,7 +972,7 @@ def judge(ev: ExactValidator, traj: Trajectory) -> tuple[tuple[Verdict, Verdict]
     """Both rounding verdicts and both exact verdicts of ``traj`` in ``ev``'s environment, each pair
     (with, without the safety feature), from one kernel call (:func:`_judge_kernel`), which also
     samples the trajectory (kept by it, unless it was sampled before: the same values)."""
-    return _judge(ev, traj)[:2]
+    return _judge(ev.env.classes, traj)[:2]
 
 
 #: What :func:`_judge` hands the judge kernel for "no other curve's pieces": empty arrays of the
@@ -983,15 +983,16 @@ for _a in _NO_JUDGED[1:5]:
     _a.setflags(write=False)
 
 
-def _judge(ev: ExactValidator, traj: Trajectory, lo: int = 0, hi: int = 0, judged: tuple | None = None
+def _judge(classes: np.ndarray, traj: Trajectory, lo: int = 0, hi: int = 0, judged: tuple | None = None
            ) -> tuple[tuple[Verdict, Verdict], tuple[Verdict, Verdict], tuple]:
-    """:func:`judge` of ``traj`` and what its kernel call gave, ``(lo, samples, pieces, classes, floats,
+    """:func:`judge` of ``traj`` in the environment of ``classes`` (its :attr:`~planners.grid.Environment.classes`:
+    all the kernel reads of it, so no :class:`ExactValidator` is needed) and what its kernel call gave, ``(lo, samples, pieces, classes, floats,
     c_with, c_without, run_with, run_without)``: pieces ``[lo, hi)`` are those of another curve's
     ``judged`` (such a tuple, its ``lo`` where they start there), whose results for them are
     taken (:func:`_judge_kernel`); without it, the clearance of ``[lo, hi)`` is measured apart,
     for a curve that shares them to take."""
     fl, idx, cls, ex, bad_with, bad_without, cs, cn, clear_s, clear_n, run_s, run_n = _judge_kernel(
-        traj._ctrl, traj._deg, traj._power, ev.env.classes, lo, hi,  # type: ignore[attr-defined]
+        traj._ctrl, traj._deg, traj._power, classes, lo, hi,  # type: ignore[attr-defined]
         *(judged if judged is not None else _NO_JUDGED), CONTACT_TOLERANCE)
     fl.setflags(write=False)  # what a curve sharing pieces with this one takes: read-only, as _NO_JUDGED
     idx.setflags(write=False)

@@ -370,7 +370,7 @@ def test_partners_take_the_pieces_they_share_bit_for_bit(order):
             traj = work.trajectory(approach, work.plain(approach))
             curve = work._judged(work._curve(traj), traj)
             alone = smooth(np.array(path), approach)
-            rounding, exact, kept = _judge(ExactValidator(env), alone)
+            rounding, exact, kept = _judge(env.classes, alone)
             assert curve.rounding == rounding and curve.exact == exact, approach
             for mine, theirs in zip(curve.rounding + curve.exact, rounding + exact):
                 assert struct.pack("<d", mine.clearance) == struct.pack("<d", theirs.clearance)
