@@ -748,8 +748,11 @@ def _clearance_of(power: np.ndarray, cells: np.ndarray, bits: int, lo: int, hi: 
     so far, so ``best`` (an upper bound found on other pieces) changes the work, not the
     minimum: ``_clearance_of(.., b, c, _clearance_of(.., a, b, inf))`` is ``_clearance_of(.., a,
     c, inf)`` for ``a ≤ b ≤ c`` — so the judge kernel can take a run of pieces another curve shares
-    (and has measured) first, and the rest after it.
+    (and has measured) first, and the rest after it. A ``best`` of nan is no bound (as ``inf``):
+    compared with it, the search's radius would never reach it.
     """
+    if best != best:
+        best = np.inf
     if best <= 0.0:
         return 0.0
     if hi <= lo:

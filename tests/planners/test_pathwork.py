@@ -11,6 +11,8 @@ from __future__ import annotations
 import heapq
 import math
 import struct
+import subprocess
+import sys
 
 import numpy as np
 import pytest
@@ -311,6 +313,20 @@ def test_clearance_of_bent_pieces_near_squares_is_the_minimum_over_every_square(
             far += got > 2.0
     assert far > 50
 
+
+
+def test_clearance_with_a_nan_bound_is_the_clearance_without_one():
+    """A nan bound (a run whose clearance was not measured) is no bound: the search ends with the
+    clearance. Without that, its radius, min(2, nan), never reaches the bound: it looped for ever,
+    so the check runs in a child process with a time limit (a hang fails it)."""
+    code = ("import math, numpy as np\n"
+            "from planners.validate import _clearance_of\n"
+            "forb = np.zeros((8, 8), dtype=np.uint8); forb[3, 3] = 1\n"
+            "coef = np.array([[[1.0, 1.0], [5.0, 0.5], [0.0, 0.0]]])\n"
+            "a = _clearance_of(coef, forb, 2, 0, 1, math.nan); b = _clearance_of(coef, forb, 2, 0, 1, math.inf)\n"
+            "print(a == b and 0.0 < a < 3.0)\n")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    assert out.stdout.strip() == "True", out.stderr[-2000:]
 
 
 def test_clearance_taken_in_runs_of_pieces_is_the_clearance_of_all():
