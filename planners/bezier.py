@@ -517,13 +517,8 @@ class Trajectory(_LazyPieces, ValueEq):
         (``approach``/``driver`` canonical, ``path`` a read-only k×2 int64 array; ``samples`` and
         ``lengths``, when given, what :meth:`_adopt_samples` kept for the same pieces); ``pieces``
         taken from ``built`` when first asked for (:class:`_LazyPieces`)."""
-        self = object.__new__(cls)
-        object.__setattr__(self, "__dict__", {  # a dict display: cheaper than filling the instance's own
-            "approach": approach, "path": path, "_b": built, "fractions": built.fractions,
-            "iterations": int(iterations), "converged": None if converged is None else bool(converged),
-            "history": tuple(history), "driver": driver, "_ctrl": built.ctrl, "_deg": built.deg,
-            "_power": built.power, "_samples": samples, "_lengths": lengths})
-        return self
+        return _trajectory(approach, path, built, int(iterations), None if converged is None else bool(converged),
+                           tuple(history), driver, samples, lengths)
 
     # ------------------------------------------------------------------ basics
     @property
@@ -644,6 +639,19 @@ class Trajectory(_LazyPieces, ValueEq):
         """(piece index int64, t float64) of every sample point, in sample order."""
         s = self._sampled()
         return s[1], s[2]
+
+
+def _trajectory(approach: str, path: np.ndarray, built: "_Built", iterations: int, converged: bool | None,
+                history: tuple, driver: str | None, samples: tuple | None, lengths: np.ndarray | None) -> Trajectory:
+    """:meth:`Trajectory._built` of values already of their types (``iterations`` an int, ``converged``
+    None or a bool, ``history`` a tuple), positionally: the one place a trusted trajectory's fields
+    are laid out (its ``__dict__`` a dict display, cheaper than filling the instance's own)."""
+    t = object.__new__(Trajectory)
+    object.__setattr__(t, "__dict__", {
+        "approach": approach, "path": path, "_b": built, "fractions": built.fractions, "iterations": iterations,
+        "converged": converged, "history": history, "driver": driver, "_ctrl": built.ctrl, "_deg": built.deg,
+        "_power": built.power, "_samples": samples, "_lengths": lengths})
+    return t
 
 
 @numba.njit(cache=True, no_cfunc_wrapper=True)

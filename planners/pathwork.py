@@ -28,7 +28,8 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from .arrays import readonly
-from .bezier import _HALF, _NO_FRACTIONS, _QUARTERS, Trajectory, _Built, _construct, as_path, flat_plain_fractions
+from .bezier import (_HALF, _NO_FRACTIONS, _QUARTERS, Trajectory, _Built, _construct, _trajectory, as_path,
+                     flat_plain_fractions)
 from .metrics import ShapeMetrics, _shape_metrics, shape_metrics
 from .validate import ExactValidator, Verdict, _judge, rounding_verdicts
 
@@ -96,7 +97,6 @@ def _plain_rows(approach: str, nseg: int) -> tuple[np.ndarray, np.ndarray, tuple
 #: :func:`_plain_rows` by (approach, segments), for paths of up to _KEEP_ROWS segments (~1.5 us a curve saved).
 _ROWS_OF: dict[tuple[str, int], tuple] = {}
 _KEEP_ROWS = 256
-_new, _put = object.__new__, object.__setattr__
 
 
 class PathWork:
@@ -202,24 +202,15 @@ class PathWork:
         curve = self._of_ctrl[id(built.ctrl)]
         if kw:
             return Trajectory._built(approach, self.path, built, samples=curve.samples, lengths=curve.lengths, **kw)
-        t = _new(Trajectory)  # a plain approach's: Trajectory._built's fields, without its keyword call
-        _put(t, "__dict__", {"approach": approach, "path": self.path, "_b": built, "fractions": built.fractions,
-                             "iterations": 0, "converged": None, "history": (), "driver": None, "_ctrl": built.ctrl,
-                             "_deg": built.deg, "_power": built.power, "_samples": curve.samples,
-                             "_lengths": curve.lengths})
-        return t
+        return _trajectory(approach, self.path, built, 0, None, (), None, curve.samples, curve.lengths)  # a plain one
 
     def _adapted(self, approach: str, built: _Built, iterations: int, converged: bool, history: tuple,
                  driver: str) -> Trajectory:
         """:meth:`trajectory` of an adaptive approach's result, trusted (``iterations`` an int,
         ``converged`` a bool, ``history`` a tuple): its fields without the keyword call."""
         curve = self._of_ctrl[id(built.ctrl)]
-        t = _new(Trajectory)
-        _put(t, "__dict__", {"approach": approach, "path": self.path, "_b": built, "fractions": built.fractions,
-                             "iterations": iterations, "converged": converged, "history": history, "driver": driver,
-                             "_ctrl": built.ctrl, "_deg": built.deg, "_power": built.power, "_samples": curve.samples,
-                             "_lengths": curve.lengths})
-        return t
+        return _trajectory(approach, self.path, built, iterations, converged, history, driver, curve.samples,
+                           curve.lengths)
 
     def _curve(self, traj: Trajectory) -> _Curve | None:
         ctrl = traj._ctrl  # type: ignore[attr-defined]
