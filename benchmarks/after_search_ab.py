@@ -14,9 +14,9 @@ as another package (``planners_<rev>``), so both trees compute the same default-
 * **cost**, round-robin per item (the order alternating every round), both on the same items:
   (a) the summed after-search ``Run.timing`` phases over ``search_wall_s`` (what
   ``benchmarks.after_search`` and the archive's ``/run/timing`` give), per tree;
-  (b) the CPU seconds (``time.process_time``) of the after-search work alone — a
-  ``PathWork`` with its ``ExactValidator`` and every approach's ``_approach`` on the run's path,
-  as ``make_run`` does after the search — per run, and the ratio this tree / REV.
+  (b) the CPU seconds (``time.process_time``) of the after-search work alone —
+  ``make_run``'s own ``_after_search`` on the run's path (a ``PathWork`` and every approach on it;
+  for trees before it, their loop of ``_approach``) — per run, and the ratio this tree / REV.
 
     python -m benchmarks.after_search_ab --against main --envs 100 --rounds 5
     python -m benchmarks.after_search_ab --against 99a647c --envs 300 --rounds 0   # identity only

@@ -134,6 +134,28 @@ def _subarc(ctrl: np.ndarray, i: int, t0: float, t1: float, poly: np.ndarray, se
 
 
 @numba.njit(cache=True, no_cfunc_wrapper=True)
+def _segments(poly: np.ndarray) -> np.ndarray:
+    """Per segment of ``poly`` (one degenerate segment for a lone point): its start, vector and squared
+    length (as :func:`_hull_bound` computes them), then its x range and y range (min, max each:
+    :func:`_piece_bound`'s gaps, without reading the two waypoints again per piece)."""
+    k = poly.shape[0]
+    nseg = max(k - 1, 1)
+    seg = np.empty((nseg, 9))
+    for j in range(nseg):
+        e = min(j + 1, k - 1)
+        seg[j, 0] = poly[j, 0]
+        seg[j, 1] = poly[j, 1]
+        seg[j, 2] = poly[e, 0] - poly[j, 0]
+        seg[j, 3] = poly[e, 1] - poly[j, 1]
+        seg[j, 4] = seg[j, 2] * seg[j, 2] + seg[j, 3] * seg[j, 3]
+        seg[j, 5] = min(poly[j, 0], poly[e, 0])
+        seg[j, 6] = max(poly[j, 0], poly[e, 0])
+        seg[j, 7] = min(poly[j, 1], poly[e, 1])
+        seg[j, 8] = max(poly[j, 1], poly[e, 1])
+    return seg
+
+
+@numba.njit(cache=True, no_cfunc_wrapper=True)
 def _piece_bound(ctrl: np.ndarray, i: int, poly: np.ndarray, seg: np.ndarray, out: np.ndarray,
                  start: int) -> tuple[float, float, float, int, int]:
     """:func:`_subarc` of the whole piece ``i`` over every segment of ``poly`` — ``f(P(0))``,
@@ -145,8 +167,8 @@ def _piece_bound(ctrl: np.ndarray, i: int, poly: np.ndarray, seg: np.ndarray, ou
     far cannot attain them and is not evaluated, so the minima are those over every segment, to
     the bit. A sub-arc's control triangle lies in the piece's, so its three minima are at most
     ``ub``, and a segment farther than ``ub`` from the box attains none (with the same margin):
-    the others are ``out``, in segment order. ``seg[j]``: segment ``j``'s start, vector and squared
-    length. The segments are visited from ``start`` on (round to it): from one near the piece,
+    the others are ``out``, in segment order. ``seg``: :func:`_segments` of ``poly``. The segments
+    are visited from ``start`` on (round to it): from one near the piece,
     the minima are small early and most others' gaps exceed them (the previous piece's end's
     nearest, the fifth value returned, is this piece's start's); which segments are evaluated
     changes, the minima and ``out`` do not.
@@ -170,9 +192,8 @@ def _piece_bound(ctrl: np.ndarray, i: int, poly: np.ndarray, seg: np.ndarray, ou
         j = start + q
         if j >= nseg:
             j -= nseg
-        e = min(j + 1, k - 1)
-        gx = max(0.0, max(min(poly[j, 0], poly[e, 0]) - x_hi, x_lo - max(poly[j, 0], poly[e, 0])) - slack)
-        gy = max(0.0, max(min(poly[j, 1], poly[e, 1]) - y_hi, y_lo - max(poly[j, 1], poly[e, 1])) - slack)
+        gx = max(0.0, max(seg[j, 5] - x_hi, x_lo - seg[j, 6]) - slack)
+        gy = max(0.0, max(seg[j, 7] - y_hi, y_lo - seg[j, 8]) - slack)
         g2 = gx * gx + gy * gy
         if not g2 > max(max(fa, fb), ub) * (1.0 + 1e-8):
             da = _seg_d2(ax, ay, seg, j)
@@ -191,9 +212,8 @@ def _piece_bound(ctrl: np.ndarray, i: int, poly: np.ndarray, seg: np.ndarray, ou
     n = 0
     for q in range(m):  # the near segments, by the final ub
         j = out[q]
-        e = min(j + 1, k - 1)
-        gx = max(0.0, max(min(poly[j, 0], poly[e, 0]) - x_hi, x_lo - max(poly[j, 0], poly[e, 0])) - slack)
-        gy = max(0.0, max(min(poly[j, 1], poly[e, 1]) - y_hi, y_lo - max(poly[j, 1], poly[e, 1])) - slack)
+        gx = max(0.0, max(seg[j, 5] - x_hi, x_lo - seg[j, 6]) - slack)
+        gy = max(0.0, max(seg[j, 7] - y_hi, y_lo - seg[j, 8]) - slack)
         if not gx * gx + gy * gy > lim * lim:
             out[n] = j
             n += 1
@@ -376,19 +396,15 @@ def _max_deviation_kernel(ctrl: np.ndarray, power: np.ndarray, poly: np.ndarray,
     nnear = np.empty(n, dtype=np.int64)
     heap = [(-np.inf, 0, 0.0, 0.0)]  # (-bound, piece, t0, t1); numba types the list by its first item
     heap.pop()
-    seg = np.empty((nseg, 5))  # per segment: start, vector, squared length (as _hull_bound computes them)
-    for j in range(nseg):
-        e = min(j + 1, k - 1)
-        seg[j, 0] = poly[j, 0]
-        seg[j, 1] = poly[j, 1]
-        seg[j, 2] = poly[e, 0] - poly[j, 0]
-        seg[j, 3] = poly[e, 1] - poly[j, 1]
-        seg[j, 4] = seg[j, 2] * seg[j, 2] + seg[j, 3] * seg[j, 3]
+    seg = _segments(poly)
     jb = np.int64(0)
+    ubs = np.empty(n)
     for i in range(n):  # each piece's segments visited from the one nearest the previous piece's end
-        fa, fb, ub, nnear[i], jb = _piece_bound(ctrl, i, poly, seg, near[i], jb)
+        fa, fb, ubs[i], nnear[i], jb = _piece_bound(ctrl, i, poly, seg, near[i], jb)
         best = max(best, fa, fb)
-        heapq.heappush(heap, (-ub, i, 0.0, 1.0))
+    for i in range(n):  # a piece bounded by best + tol would never be halved (best only grows): not pushed
+        if ubs[i] > best + tol:
+            heapq.heappush(heap, (-ubs[i], i, 0.0, 1.0))
     act = np.empty(nseg, dtype=np.int64)  # _interval_max's scratch: the segments it keeps, their quadratics
     g = np.empty((4, 3))
     while heap:

@@ -152,42 +152,53 @@ def _after_search(env: Environment, path: np.ndarray, pairs: Sequence[tuple[str,
     t = clock()
     work = PathWork(env, path)  # shared by every approach (see planners.pathwork); no ExactValidator needed
     timing["exact_s"] += clock() - t
-    return [_approach(work, name, driver, timing) for name, driver in pairs]
+    return _approaches(work, pairs, timing)
 
 
-def _approach(work: PathWork, name: str, driver: str | None, timing: dict[str, float]) -> ApproachRecord:
-    """Smooth ``work``'s path with one approach, validate it four ways and measure it; adds the seconds to ``timing``.
+def _approaches(work: PathWork, pairs: Sequence[tuple[str, str | None]], timing: dict[str, float]
+                ) -> list[ApproachRecord]:
+    """Smooth ``work``'s path with each approach of ``pairs``, validate it four ways and measure it;
+    adds each phase's seconds to ``timing`` (once, summed over the approaches).
 
     ``work`` is the run's :class:`~planners.pathwork.PathWork`: what two approaches share is
     built once and charged to the phase that asks for it first.
     """
     clock = time.perf_counter
-    t0 = clock()
-    traj = _smooth(work, name, driver)  # smooth() of a canonical pair (as_smoothings) on the run's own work
-    t1 = clock()
-    curve = work._curve(traj)  # the run's curve of traj: each result computed by the phase that asks first
-    if curve is None:
-        rounding = work.rounding(traj)
-        t2 = clock()
-        exact = work.exact_verdicts(traj)
-        t3 = clock()
-        metrics = work.metrics(traj)
-    else:
-        rounding = (curve.rounding if curve.rounding is not None else work._judged(curve, traj).rounding)
-        t2 = clock()
-        exact = curve.exact
-        t3 = clock()
-        metrics = curve.metrics if curve.metrics is not None else work._measured(curve, traj)
-    t4 = clock()
-    timing["smooth_s"] += t1 - t0
-    timing["rounding_s"] += t2 - t1
-    timing["exact_s"] += t3 - t2
-    timing["metrics_s"] += t4 - t3
-    rec = object.__new__(ApproachRecord)  # a frozen dataclass's __init__ costs a microsecond
-    # VERDICT_KEYS' order: rounding, exact; with, without
-    object.__setattr__(rec, "__dict__", {"trajectory": traj, "metrics": metrics, "verdicts": {
-        _RW: rounding[0], _RN: rounding[1], _EW: exact[0], _EN: exact[1]}})
-    return rec
+    new, put = object.__new__, object.__setattr__
+    smooth = rounding_s = exact_s = metrics_s = 0.0
+    records = []
+    for name, driver in pairs:
+        t0 = clock()
+        traj = _smooth(work, name, driver)  # smooth() of a canonical pair (as_smoothings) on the run's own work
+        t1 = clock()
+        curve = work._curve(traj)  # the run's curve of traj: each result computed by the phase that asks first
+        if curve is None:
+            rounding = work.rounding(traj)
+            t2 = clock()
+            exact = work.exact_verdicts(traj)
+            t3 = clock()
+            metrics = work.metrics(traj)
+        else:
+            rounding = (curve.rounding if curve.rounding is not None else work._judged(curve, traj).rounding)
+            t2 = clock()
+            exact = curve.exact
+            t3 = clock()
+            metrics = curve.metrics if curve.metrics is not None else work._measured(curve, traj)
+        t4 = clock()
+        smooth += t1 - t0
+        rounding_s += t2 - t1
+        exact_s += t3 - t2
+        metrics_s += t4 - t3
+        rec = new(ApproachRecord)  # a frozen dataclass's __init__ costs a microsecond
+        # VERDICT_KEYS' order: rounding, exact; with, without
+        put(rec, "__dict__", {"trajectory": traj, "metrics": metrics, "verdicts": {
+            _RW: rounding[0], _RN: rounding[1], _EW: exact[0], _EN: exact[1]}})
+        records.append(rec)
+    timing["smooth_s"] += smooth
+    timing["rounding_s"] += rounding_s
+    timing["exact_s"] += exact_s
+    timing["metrics_s"] += metrics_s
+    return records
 
 
 _RW, _RN, _EW, _EN = VERDICT_KEYS
@@ -203,15 +214,13 @@ def _warm_work() -> tuple[Environment, np.ndarray, PathWork]:
 def warm_approaches() -> None:
     """Compile (or load from numba's cache) every kernel that smoothing, validation and metrics call.
 
-    :func:`make_run`'s own calls after the search (:func:`_approach`, every default
+    :func:`make_run`'s own calls after the search (:func:`_approaches`, every default
     approach), on a tiny open map: the arguments have the types of a real run's, so the
     code numba caches here is the code a real run loads. ``tools.compile_note`` runs this
     before a first plan, once :func:`warm_steps` have been shared out between two processes.
     """
     env, path, work = _warm_work()
-    timing = dict.fromkeys(("smooth_s", "rounding_s", "exact_s", "metrics_s"), 0.0)
-    for name, driver in DEFAULT_SMOOTHINGS:
-        _approach(work, name, driver, timing)
+    _approaches(work, DEFAULT_SMOOTHINGS, dict.fromkeys(("smooth_s", "rounding_s", "exact_s", "metrics_s"), 0.0))
 
 
 def warm_steps() -> list[tuple[str, str, Any]]:
@@ -219,7 +228,7 @@ def warm_steps() -> list[tuple[str, str, Any]]:
 
     Calling ``step()`` compiles (or loads) that function and those it needs first (every
     step needs the construction; the validators need the samples), through the calls
-    :func:`_approach` makes, on :func:`_warm_work`'s map, so the argument types are a real
+    :func:`_approaches` makes, on :func:`_warm_work`'s map, so the argument types are a real
     run's. The exact validator's three largest parts are steps of their own, called with
     the arrays ``_judge_kernel`` passes them (the same types, so the same compiled code).
 

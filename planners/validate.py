@@ -448,24 +448,32 @@ def _sample_classes(fl: np.ndarray, p: int, m: int, classes: np.ndarray, k0: int
     empty range) are another curve's from its point ``kd`` on, ``dcls`` its classes: copied.
 
     A point strictly inside one cell's square (the common case) lies in that square alone
-    and rounds to it, so both validators judge it by that cell: one look-up. Points on a
-    border (or a half-integer tie) take :func:`_cell_pair` of the rounded cell and :func:`_true_class`.
+    and rounds to it, so both validators judge it by that cell: one look-up, reused while the
+    points that follow stay strictly inside the same square. Points on a border (or a
+    half-integer tie) take :func:`_cell_pair` of the rounded cell and :func:`_true_class`.
     """
     out = np.empty((4, m), dtype=np.uint8)
     bad_with = bad_without = hit_with = hit_without = 0
+    lx = ly = np.inf  # the cell of the last point strictly inside one (samples 0.1 apart: ~10 a cell)
+    la = lb = OK
     for k in range(m):
         if k0 <= k < k1:
             j = k + kd - k0
             a, b, c, d = dcls[0, j], dcls[1, j], dcls[2, j], dcls[3, j]
         else:
             px, py = fl[p + 2 * k], fl[p + 2 * k + 1]
-            fx, fy = np.floor(px + 0.5), np.floor(py + 0.5)
-            if fx - 0.5 < px < fx + 0.5 and fy - 0.5 < py < fy + 0.5:
-                a, b = _cell_pair(int(fx), int(fy), classes)
-                c, d = a, b
+            if lx - 0.5 < px < lx + 0.5 and ly - 0.5 < py < ly + 0.5:  # strictly inside that cell again
+                a = c = la
+                b = d = lb
             else:
-                a, b = _cell_pair(int(np.rint(px)), int(np.rint(py)), classes)
-                c, d = _true_class(px, py, classes)
+                fx, fy = np.floor(px + 0.5), np.floor(py + 0.5)
+                if fx - 0.5 < px < fx + 0.5 and fy - 0.5 < py < fy + 0.5:
+                    a, b = _cell_pair(int(fx), int(fy), classes)
+                    c, d = a, b
+                    lx, ly, la, lb = fx, fy, a, b
+                else:
+                    a, b = _cell_pair(int(np.rint(px)), int(np.rint(py)), classes)
+                    c, d = _true_class(px, py, classes)
         out[0, k], out[1, k], out[2, k], out[3, k] = a, b, c, d
         bad_with += a != OK
         bad_without += b != OK
@@ -1003,7 +1011,7 @@ def _judge(classes: np.ndarray, traj: Trajectory, lo: int = 0, hi: int = 0, judg
     ex.setflags(write=False)
     pts = traj._adopt_samples(fl, idx)
     kept = (lo, fl, idx, cls, ex, cs, cn, run_s, run_n)
-    r_with, r_without, e_with, e_without = cls
+    r_with, r_without, e_with, e_without = cls[0], cls[1], cls[2], cls[3]  # half the cost of unpacking the rows
     rounding = (_verdict("rounding", True, bad_with == 0, pts, r_with, _NAN, _EMPTY2, _EMPTY3),
                 _verdict("rounding", False, bad_without == 0, pts, r_without, _NAN, _EMPTY2, _EMPTY3))
     # floats: the contact intervals (cs×3, then cn×3), then their middle points (cs×2, cn×2)

@@ -20,7 +20,8 @@ import pytest
 from planners.bezier import DEFAULT_SMOOTHINGS, Trajectory
 from planners.campaign_items import CampaignConfig, environment_for, items
 from planners.grid import BLOCKED, BUFFER, Environment
-from planners.metrics import CONTINUITY_TOLERANCE, _max_deviation_kernel, _piece_bound, _subarc, shape_metrics
+from planners.metrics import (CONTINUITY_TOLERANCE, _max_deviation_kernel, _piece_bound, _segments, _subarc,
+                              shape_metrics)
 from planners.pathwork import PathWork
 from planners.run import make_run
 from planners.search import plan
@@ -262,8 +263,11 @@ def test_piece_bound_is_the_bound_over_every_segment_and_keeps_what_sub_arcs_nee
     nseg = len(poly) - 1
     every = np.arange(nseg)
     near = np.empty(nseg, dtype=np.int64)
-    seg = np.column_stack([poly[:-1], np.diff(poly, axis=0)])
-    seg = np.column_stack([seg, seg[:, 2] ** 2 + seg[:, 3] ** 2])
+    seg = _segments(poly)
+    assert np.array_equal(seg[:, :4], np.column_stack([poly[:-1], np.diff(poly, axis=0)]))
+    assert np.array_equal(seg[:, 4], seg[:, 2] ** 2 + seg[:, 3] ** 2)
+    assert np.array_equal(seg[:, 5:], np.column_stack([np.minimum(poly[:-1, 0], poly[1:, 0]), np.maximum(
+        poly[:-1, 0], poly[1:, 0]), np.minimum(poly[:-1, 1], poly[1:, 1]), np.maximum(poly[:-1, 1], poly[1:, 1])]))
     for i in range(8):
         first = None
         for start in range(nseg):  # whichever segment the visit starts from: the same bound and near set
