@@ -239,7 +239,7 @@ def warm_steps() -> list[tuple[str, str, Any]]:
     and clearance) compiles last, once its parts are cached.
     """
     from .bezier import _NO_FRACTIONS, _NO_PIECES, _sample_kernel
-    from .validate import (_BITS_N, _BITS_S, _NO_JUDGED, CONTACT_TOLERANCE, _clearance_of, _contact_kernel,
+    from .validate import (_BITS_N, _BITS_S, _NO_JUDGED, _RINGS, CONTACT_TOLERANCE, _clearance_of, _contact_kernel,
                            _sample_classes)
 
     env, path, work = _warm_work()
@@ -258,7 +258,7 @@ def warm_steps() -> list[tuple[str, str, Any]]:
         ("planners.bezier", "_construct_kernel", traj),
         ("planners.metrics", "_metrics_kernel", lambda: work.metrics(traj())),
         ("planners.validate", "_clearance_of",
-         lambda: _clearance_of(traj()._power, env.classes, _BITS_S, 0, 1, np.inf)),
+         lambda: _clearance_of(traj()._power, env.classes, _BITS_S, 0, 1, np.inf, _RINGS[1])),
         ("planners.validate", "_contact_kernel",
          lambda: _contact_kernel(traj()._power, env.classes, _BITS_S, _BITS_N, 0, 0, CONTACT_TOLERANCE)),
         ("planners.bezier", "_sample_kernel", lambda: traj().sample()),

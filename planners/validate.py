@@ -72,6 +72,12 @@ _BITS_S, _BITS_N = np.int64(FORBIDDEN_BITS[True]), np.int64(FORBIDDEN_BITS[False
 #: in the max norm (the squares are inflated), so within sqrt(2) of it in the Euclidean one, and the
 #: clearance is exact up to rounding (~1e-14 cells): 4 leaves a margin far above both.
 _CONTACT_FREE = 4.0
+#: The clearance's first bound (:func:`_clearance_of`'s ``rings``), without and with the safety feature: the
+#: squares within two cells of the parts' ends. With the buffer, which the search's paths hug (a median
+#: clearance of ~0.05 cells on the default campaign), they give a small bound at once and prune the
+#: search; without it the blocked squares lie behind the buffer, a cell or more away, and the rings
+#: cost more than they save (the clearance without the buffer 12 % faster without them): none.
+_RINGS = (np.int64(0), np.int64(2))
 
 _NAN = float("nan")
 _EMPTY2 = np.zeros((0, 2), dtype=np.float64)
@@ -535,6 +541,7 @@ def _judge_kernel(ctrl: np.ndarray, deg: np.ndarray, power: np.ndarray, classes:
     """
     n = ctrl.shape[0]
     zero = np.int64(0)  # not the literal 0, which would compile second versions of the callees
+    rings_s, rings_n = _RINGS[1], _RINGS[0]  # the first bound's reach: with, without the safety feature
     c_lo, c_hi = (lo, hi) if dlo >= 0 else (zero, zero)  # the pieces copied
     fl, idx, k0, k1, kd = _sample_kernel(ctrl, deg, power, c_lo, c_hi, dlo, dfl, didx)
     cls, bad_with, bad_without, hit_s, hit_n = _sample_classes(fl, n, idx.shape[0], classes, k0, k1, dcls, kd)
@@ -545,14 +552,14 @@ def _judge_kernel(ctrl: np.ndarray, deg: np.ndarray, power: np.ndarray, classes:
     clear_s = clear_n = 0.0
     if hit_s == 0:
         if run_s != run_s:
-            run_s = _clearance_of(power, classes, _BITS_S, lo, hi, np.inf)
+            run_s = _clearance_of(power, classes, _BITS_S, lo, hi, np.inf, rings_s)
         clear_s = _clearance_of(power, classes, _BITS_S, hi, n,
-                                _clearance_of(power, classes, _BITS_S, zero, lo, run_s))
+                                _clearance_of(power, classes, _BITS_S, zero, lo, run_s, rings_s), rings_s)
     if hit_n == 0:
         if run_n != run_n:
-            run_n = _clearance_of(power, classes, _BITS_N, lo, hi, np.inf)
+            run_n = _clearance_of(power, classes, _BITS_N, lo, hi, np.inf, rings_n)
         clear_n = _clearance_of(power, classes, _BITS_N, hi, n,
-                                _clearance_of(power, classes, _BITS_N, zero, lo, run_n))
+                                _clearance_of(power, classes, _BITS_N, zero, lo, run_n, rings_n), rings_n)
     cs = cn = zero
     out = np.empty(0)
     if hit_s or hit_n or clear_s <= _CONTACT_FREE * eps or clear_n <= _CONTACT_FREE * eps:
@@ -573,11 +580,11 @@ def _judge_kernel(ctrl: np.ndarray, deg: np.ndarray, power: np.ndarray, classes:
     if cs:
         clear_s = 0.0
     elif hit_s:  # pragma: no cover - see above
-        clear_s = _clearance_of(power, classes, _BITS_S, zero, n, np.inf)
+        clear_s = _clearance_of(power, classes, _BITS_S, zero, n, np.inf, rings_s)
     if cn:
         clear_n = 0.0
     elif hit_n:  # pragma: no cover - see above
-        clear_n = _clearance_of(power, classes, _BITS_N, zero, n, np.inf)
+        clear_n = _clearance_of(power, classes, _BITS_N, zero, n, np.inf, rings_n)
     return fl, idx, cls, out, bad_with, bad_without, cs, cn, clear_s, clear_n, run_s, run_n
 
 
@@ -742,11 +749,12 @@ def _part_square_dist(ax, ay, bx, by, cx, cy, s0, s1, col, row, roots) -> float:
 @numba.njit(cache=True, no_cfunc_wrapper=True)
 def _clearance_kernel(power: np.ndarray, forb: np.ndarray) -> float:
     """Exact minimum distance from all pieces to the forbidden squares (a 0/1 raster) and the map's outside."""
-    return _clearance_of(power, forb, np.int64(2), np.int64(0), power.shape[0], np.inf)
+    return _clearance_of(power, forb, np.int64(2), np.int64(0), power.shape[0], np.inf, np.int64(2))
 
 
 @numba.njit(cache=True, no_cfunc_wrapper=True)
-def _clearance_of(power: np.ndarray, cells: np.ndarray, bits: int, lo: int, hi: int, best: float) -> float:
+def _clearance_of(power: np.ndarray, cells: np.ndarray, bits: int, lo: int, hi: int, best: float,
+                  rings: int) -> float:
     """:func:`_clearance_kernel` of the pieces ``[lo, hi)``, or ``best`` if less (0.0 if not positive);
     the forbidden squares those of the cells whose value ``c`` has bit ``c`` of ``bits`` set
     (classes and :data:`planners.grid.FORBIDDEN_BITS`, or a 0/1 raster and ``2``: :func:`_contact_kernel`).
@@ -758,6 +766,10 @@ def _clearance_of(power: np.ndarray, cells: np.ndarray, bits: int, lo: int, hi: 
     c, inf)`` for ``a ≤ b ≤ c`` — so the judge kernel can take a run of pieces another curve shares
     (and has measured) first, and the rest after it. A ``best`` of nan is no bound (as ``inf``):
     compared with it, the search's radius would never reach it.
+
+    ``rings`` (0, 1 or 2): the first bound's reach, in cells around the parts' ends (below). It prunes
+    where forbidden squares hug the curve, as the buffer does (:data:`_RINGS`); it changes the work,
+    not the minimum.
     """
     if best != best:
         best = np.inf
@@ -792,10 +804,10 @@ def _clearance_of(power: np.ndarray, cells: np.ndarray, bits: int, lo: int, hi: 
         return 0.0
     # A first bound: the distances of the part ends (each part's start, and the last part's
     # end: the others are the next part's start, up to rounding) to the forbidden squares
-    # within one cell of them, or two when none within one is nearer than 1 (blocked squares
-    # without the safety feature are sparse). These are values the exact search below
-    # computes too, so the minimum is the same; the bound only prunes that search.
-    for k in range(1, 3):  # within one cell; within two if that found nothing nearer than 1
+    # within one cell of them, or two when none within one is nearer than 1 (``rings`` 2; 1: one
+    # cell only; 0: no first bound). These are values the exact search below computes too, so
+    # the minimum is the same; the bound only prunes that search.
+    for k in range(1, rings + 1):  # within one cell; within two if that found nothing nearer than 1
         if k == 2 and best <= 1.0:
             break
         for q in range(npart + 1):
@@ -952,7 +964,7 @@ class ExactValidator:
         the curve meets the region.
         """
         return float(_clearance_of(traj.coefficients, self.env.classes, FORBIDDEN_BITS[bool(safety)], 0,
-                                   traj.n_pieces, np.inf))
+                                   traj.n_pieces, np.inf, _RINGS[bool(safety)]))
 
     def clearance_flattened(self, traj: Trajectory, *, safety: bool = True) -> float:
         """Cross-check of :meth:`clearance` with shapely: distance from the curve flattened

@@ -327,7 +327,7 @@ def test_clearance_with_a_nan_bound_is_the_clearance_without_one():
             "from planners.validate import _clearance_of\n"
             "forb = np.zeros((8, 8), dtype=np.uint8); forb[3, 3] = 1\n"
             "coef = np.array([[[1.0, 1.0], [5.0, 0.5], [0.0, 0.0]]])\n"
-            "a = _clearance_of(coef, forb, 2, 0, 1, math.nan); b = _clearance_of(coef, forb, 2, 0, 1, math.inf)\n"
+            "a = _clearance_of(coef, forb, 2, 0, 1, math.nan, 2); b = _clearance_of(coef, forb, 2, 0, 1, math.inf, 2)\n"
             "print(a == b and 0.0 < a < 3.0)\n")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
     assert out.stdout.strip() == "True", out.stderr[-2000:]
@@ -343,10 +343,11 @@ def test_clearance_taken_in_runs_of_pieces_is_the_clearance_of_all():
         forb = (rng.random((16, 16)) < 0.12).astype(np.uint8)
         coef = np.concatenate([_random_curve(rng, 5.0, 11.0) for _ in range(2)])
         whole = _clearance_kernel(coef, forb)
-        for lo, hi in ((0, 6), (1, 5), (2, 4), (3, 3), (0, 1), (5, 6)):
-            run = _clearance_of(coef, forb, 2, lo, hi, math.inf)  # bits 2: the raster's 1s are forbidden
-            got = _clearance_of(coef, forb, 2, hi, 6, _clearance_of(coef, forb, 2, 0, lo, run))
-            assert struct.pack("<d", got) == struct.pack("<d", whole), (lo, hi)
+        for (lo, hi), rings in zip(((0, 6), (1, 5), (2, 4), (3, 3), (0, 1), (5, 6)), (2, 0, 1, 2, 0, 2)):
+            # bits 2: the raster's 1s are forbidden; rings: the first bound's reach (the work, not the minimum)
+            run = _clearance_of(coef, forb, 2, lo, hi, math.inf, rings)
+            got = _clearance_of(coef, forb, 2, hi, 6, _clearance_of(coef, forb, 2, 0, lo, run, rings), rings)
+            assert struct.pack("<d", got) == struct.pack("<d", whole), (lo, hi, rings)
             split += 0.0 < got < run
     assert split > 50  # the other pieces were nearer than the run: the bound did not end the search
 

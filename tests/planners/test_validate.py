@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import struct
 
 import numpy as np
 import pytest
@@ -474,7 +475,10 @@ def test_the_kernels_forbidden_bits_are_environment_forbidden(safety):
     positive = 0
     for _ in range(40):
         traj = smooth(np.column_stack([rng.integers(0, 31, 3), rng.integers(0, 24, 3)]), "bezier2")
-        got = _clearance_of(traj.coefficients, env.classes, bits, 0, traj.n_pieces, math.inf)
+        got = _clearance_of(traj.coefficients, env.classes, bits, 0, traj.n_pieces, math.inf, 2)
         assert got == _clearance_kernel(traj.coefficients, raster)
+        for rings in (0, 1):  # the first bound's reach changes the work, not the minimum (_RINGS)
+            assert struct.pack("<d", _clearance_of(traj.coefficients, env.classes, bits, 0, traj.n_pieces, math.inf,
+                                                   rings)) == struct.pack("<d", got)
         positive += got > 0
     assert positive >= 5  # free curves, whose clearance is a distance to the nearest forbidden square
