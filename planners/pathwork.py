@@ -197,6 +197,12 @@ class PathWork:
         """Whether ``path`` is this work's path (the very object it was built from, or equal to it)."""
         return path is self._source or path is self.path or np.array_equal(as_path(path), self.path)
 
+    def _plain_curve(self, approach: str) -> tuple[Trajectory, _Curve]:
+        """A fixed approach's trajectory (:meth:`plain`'s pieces, as :meth:`trajectory` makes it) and its curve."""
+        built = self.plain(approach)
+        curve = self._of_ctrl[id(built.ctrl)]
+        return _trajectory(approach, self.path, built, 0, None, (), None, curve.samples, curve.lengths), curve
+
     def trajectory(self, approach: str, built: _Built, **kw) -> Trajectory:
         """A :class:`Trajectory` of this path on ``built`` (from :meth:`build`), sharing its samples."""
         curve = self._of_ctrl[id(built.ctrl)]

@@ -169,9 +169,13 @@ def _approaches(work: PathWork, pairs: Sequence[tuple[str, str | None]], timing:
     records = []
     for name, driver in pairs:
         t0 = clock()
-        traj = _smooth(work, name, driver)  # smooth() of a canonical pair (as_smoothings) on the run's own work
+        if driver is None:  # a fixed approach (of the canonical pairs, as_smoothings, only they have none)
+            traj, curve = work._plain_curve(name)
+        else:  # smooth() of a canonical pair on the run's own work, and the run's curve of it
+            traj = _smooth(work, name, driver)
+            curve = work._curve(traj)
         t1 = clock()
-        curve = work._curve(traj)  # the run's curve of traj: each result computed by the phase that asks first
+        # each result of the curve is computed by the phase that asks for it first
         if curve is None:
             rounding = work.rounding(traj)
             t2 = clock()

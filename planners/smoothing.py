@@ -135,7 +135,7 @@ def _smooth(work: PathWork, approach: str, driver: str | None, safety: bool = Tr
     """:func:`smooth` of ``work``'s path, unchecked: a canonical ``(approach, driver)`` pair
     (:func:`planners.bezier.check_smoothing`), and ``work`` with an environment for an adaptive one."""
     if approach in PLAIN_APPROACHES:
-        return work.trajectory(approach, work.plain(approach))
+        return work._plain_curve(approach)[0]
     if approach == "adaptive":
         return _adaptive(work, driver, safety, max_iterations)  # type: ignore[arg-type]
     return _adaptive_corner(work, driver, safety, max_iterations)  # type: ignore[arg-type]
