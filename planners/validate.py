@@ -340,6 +340,25 @@ def _contact_kernel(power: np.ndarray, cells: np.ndarray, bits: int, sub_bits: i
             s0, s1 = sp[k], sp[k + 1]
             if s1 < s0:
                 continue
+            # A part whose box, padded by eps, stays inside the map's and meets no forbidden square
+            # has no contact: the walk below would visit only squares of that box (its columns'
+            # rows lie in the box's rows) and the half-planes beyond it. Skipped: the same intervals.
+            xa, xb = _f(ax, bx, cx, s0), _f(ax, bx, cx, s1)
+            ya, yb = _f(ay, by, cy, s0), _f(ay, by, cy, s1)
+            if (min(xa, xb) > -0.5 + eps and max(xa, xb) < w - 0.5 - eps and min(ya, yb) > -0.5 + eps
+                    and max(ya, yb) < h - 0.5 - eps):
+                q_lo, q_hi = _columns(xa, xb, eps, w)
+                r_lo, r_hi = _columns(ya, yb, eps, h)
+                near = False
+                for col in range(q_lo, q_hi + 1):
+                    for row in range(r_lo, r_hi + 1):
+                        if (bits >> cells[row, col]) & 1:
+                            near = True
+                            break
+                    if near:
+                        break
+                if not near:
+                    continue
             for j in range(4):
                 if j < 2:
                     ok, ta, tb = _preimage(ax, bx, cx, s0, s1, out_lo[j], out_hi[j])

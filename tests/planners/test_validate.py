@@ -165,6 +165,30 @@ def test_exact_diagonal_near_miss_of_a_corner_within_the_inflated_square(dist, t
             assert v.clearance == pytest.approx(dist, rel=1e-6)
 
 
+@pytest.mark.parametrize("gap,touches", [(0.5e-9, True), (0.9e-9, True), (2e-9, False), (1e-3, False)])
+def test_exact_contact_within_the_tolerance_of_each_side_and_of_the_map_edge(gap, touches):
+    """Segments parallel to each side of blocked (1, 1), ``gap`` outside it, and to each edge of the
+    map, ``gap`` inside it: within CONTACT_TOLERANCE (1e-9) they touch (the squares and the outside
+    are inflated by it), beyond it they do not. The contact walk skips a part whose box, padded by
+    the tolerance, meets no forbidden square and stays inside the map's: these boxes lie just
+    within or just beyond that padding, so a skip one ulp too eager, or a walk one too lax, fails."""
+    env = Environment.from_ascii(ART_3x3, buffer=0)
+    ev = ExactValidator(env)
+    lo, hi = 0.5, 1.5  # the blocked square's sides; the map's edges are at -0.5 and 2.5
+    near_square = {"left": [[lo - gap, 0.8], [lo - gap, 1.2]], "right": [[hi + gap, 0.8], [hi + gap, 1.2]],
+                   "below": [[0.8, lo - gap], [1.2, lo - gap]], "above": [[0.8, hi + gap], [1.2, hi + gap]]}
+    near_edge = {"west": [[-0.5 + gap, 0.0], [-0.5 + gap, 0.2]], "east": [[2.5 - gap, 0.0], [2.5 - gap, 0.2]],
+                 "south": [[0.0, -0.5 + gap], [0.2, -0.5 + gap]], "north": [[0.0, 2.5 - gap], [0.2, 2.5 - gap]]}
+    for name, seg in {**near_square, **near_edge}.items():
+        t = _traj(seg)
+        raw = ev.contact_intervals(t)
+        assert (len(raw) > 0) == touches, (name, gap)
+        if touches:
+            np.testing.assert_allclose(raw, [[0, 0, 1]], atol=1e-12)
+        for v in ev.verdicts(t):
+            assert v.ok is (not touches), (name, gap)
+
+
 def test_exact_line_through_a_corner_only():
     # y = x/3 passes exactly through (1.5, 0.5), the corner of blocked (1,1)
     env = Environment.from_ascii("....\n.#..\n....")
