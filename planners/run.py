@@ -12,7 +12,7 @@ from typing import Any, Sequence
 import numpy as np
 
 
-from .bezier import DEFAULT_SMOOTHINGS, Trajectory, as_smoothings
+from .bezier import DEFAULT_SMOOTHINGS, PLAIN_APPROACHES, Trajectory, as_smoothings
 from .cost import DEFAULT_WEIGHTS, check_weights
 from .grid import Environment
 from .metrics import ShapeMetrics, shape_metrics
@@ -169,7 +169,7 @@ def _approaches(work: PathWork, pairs: Sequence[tuple[str, str | None]], timing:
     records = []
     for name, driver in pairs:
         t0 = clock()
-        if driver is None:  # a fixed approach (of the canonical pairs, as_smoothings, only they have none)
+        if name in PLAIN_APPROACHES:  # a fixed approach: its trajectory and curve in one call
             traj, curve = work._plain_curve(name)
         else:  # smooth() of a canonical pair on the run's own work, and the run's curve of it
             traj = _smooth(work, name, driver)
