@@ -187,6 +187,16 @@ def test_exact_contact_within_the_tolerance_of_each_side_and_of_the_map_edge(gap
             np.testing.assert_allclose(raw, [[0, 0, 1]], atol=1e-12)
         for v in ev.verdicts(t):
             assert v.ok is (not touches), (name, gap)
+    # With the safety feature a buffer square is forbidden too, without it only the blocked one: a
+    # segment beside buffer square (2, 3), a cell from blocked (3, 3), touches with it alone. The
+    # skip must read the region with the buffer (the walk records the blocked one alongside).
+    env = Environment.from_ascii("\n".join(["......."] * 3 + ["...#..."] + ["......."] * 3), buffer=1)
+    ev = ExactValidator(env)
+    t = _traj([[1.5 - gap, 2.8], [1.5 - gap, 3.2]])
+    assert (len(ev.contact_intervals(t, safety=True)) > 0) == touches, gap
+    assert len(ev.contact_intervals(t, safety=False)) == 0
+    with_s, without_s = ev.verdicts(t)
+    assert with_s.ok is (not touches) and without_s.ok and without_s.clearance == pytest.approx(1.0 + gap)
 
 
 def test_exact_line_through_a_corner_only():
