@@ -168,10 +168,10 @@ def _piece_bound(ctrl: np.ndarray, i: int, poly: np.ndarray, seg: np.ndarray, ou
     the bit. A sub-arc's control triangle lies in the piece's, so its three minima are at most
     ``ub``, and a segment farther than ``ub`` from the box attains none (with the same margin):
     the others are ``out``, in segment order. ``seg``: :func:`_segments` of ``poly``. The segments
-    are visited from ``start`` on (round to it): from one near the piece,
-    the minima are small early and most others' gaps exceed them (the previous piece's end's
-    nearest, the fifth value returned, is this piece's start's); which segments are evaluated
-    changes, the minima and ``out`` do not.
+    are visited from ``start`` on (round to it): from one near the piece, the minima are small
+    early and most others' gaps exceed them (the previous piece's end's nearest, the fifth value
+    returned, is this piece's start's); which segments are evaluated changes, the minima and
+    ``out`` do not.
     """
     x_lo = min(ctrl[i, 0, 0], min(ctrl[i, 1, 0], ctrl[i, 2, 0]))
     x_hi = max(ctrl[i, 0, 0], max(ctrl[i, 1, 0], ctrl[i, 2, 0]))

@@ -1027,9 +1027,10 @@ for _a in _NO_JUDGED[1:5]:
 
 def _judge(classes: np.ndarray, traj: Trajectory, lo: int = 0, hi: int = 0, judged: tuple | None = None
            ) -> tuple[tuple[Verdict, Verdict], tuple[Verdict, Verdict], tuple]:
-    """:func:`judge` of ``traj`` in the environment of ``classes`` (its :attr:`~planners.grid.Environment.classes`:
-    all the kernel reads of it, so no :class:`ExactValidator` is needed) and what its kernel call gave, ``(lo, samples, pieces, classes, floats,
-    c_with, c_without, run_with, run_without)``: pieces ``[lo, hi)`` are those of another curve's
+    """:func:`judge` of ``traj`` in the environment of ``classes`` (its
+    :attr:`~planners.grid.Environment.classes`: all the kernel reads of it, so no :class:`ExactValidator`
+    is needed) and what its kernel call gave, ``(lo, samples, pieces, classes, floats, c_with,
+    c_without, run_with, run_without)``: pieces ``[lo, hi)`` are those of another curve's
     ``judged`` (such a tuple, its ``lo`` where they start there), whose results for them are
     taken (:func:`_judge_kernel`); without it, the clearance of ``[lo, hi)`` is measured apart,
     for a curve that shares them to take."""
@@ -1047,15 +1048,13 @@ def _judge(classes: np.ndarray, traj: Trajectory, lo: int = 0, hi: int = 0, judg
                 _verdict("rounding", False, bad_without == 0, pts, r_without, _NAN, _EMPTY2, _EMPTY3))
     # floats: the contact intervals (cs×3, then cn×3), then their middle points (cs×2, cn×2)
     if cs == 0:
-        e_s = _verdict("exact", True, True, pts, e_with, clear_s if clear_s > 0.0 else _free(clear_s), _EMPTY2,
-                       _EMPTY3)
+        e_s = _verdict("exact", True, True, pts, e_with, _free(clear_s), _EMPTY2, _EMPTY3)
     else:
         m = 3 * (cs + cn)
         e_s = _verdict("exact", True, False, pts, e_with, 0.0, ex[m:m + 2 * cs].reshape(cs, 2),
                        ex[:3 * cs].reshape(cs, 3))
     if cn == 0:
-        e_n = _verdict("exact", False, True, pts, e_without, clear_n if clear_n > 0.0 else _free(clear_n), _EMPTY2,
-                       _EMPTY3)
+        e_n = _verdict("exact", False, True, pts, e_without, _free(clear_n), _EMPTY2, _EMPTY3)
     else:
         m = 3 * (cs + cn)
         e_n = _verdict("exact", False, False, pts, e_without, 0.0, ex[m + 2 * cs:].reshape(cn, 2),
