@@ -34,6 +34,7 @@ import numpy as np
 
 from .arrays import ValueEq, readonly
 from .errors import PlanningError
+from .frozen import frozen
 from .grid import integral
 
 __all__ = [
@@ -353,9 +354,7 @@ def _construct(path: np.ndarray, F: np.ndarray, counts: np.ndarray, fractions: t
             raise PlanningError(f"fractions: segment {seg} needs strictly increasing values in (0, 1), "
                                 f"got {F[o:o + counts[seg]].tolist()}")
         raise PlanningError(f"fractions: interior segment {seg} needs at least one inserted point")
-    fl.setflags(write=False)
-    ints.setflags(write=False)
-    c = 6 * n
+    c = 6 * n  # fl and ints come read-only (planners.frozen)
     if fractions is None:  # views of F (read-only)
         r = ints[2 * n:].tolist()
         k = len(r) // 2
@@ -799,7 +798,7 @@ def _construct_kernel(path: np.ndarray, F: np.ndarray, counts: np.ndarray):
         for f in range(off[s], off[s] + counts[s]):
             v = F[f]
             if not (0.0 < v < 1.0) or (f > off[s] and not F[f - 1] < v):
-                return 1, s, np.empty(0), np.empty(0, np.int64), 0, 0
+                return 1, s, frozen(np.empty(0)), frozen(np.empty(0, np.int64)), 0, 0
     keep = np.empty(k, dtype=np.int64)
     nk = 0
     for i in range(k):
@@ -823,7 +822,7 @@ def _construct_kernel(path: np.ndarray, F: np.ndarray, counts: np.ndarray):
         for j in range(nseg):
             s = keep[j + 1] - 1
             if counts[s] == 0 and 0 < j < nseg - 1:
-                return 2, s, np.empty(0), np.empty(0, np.int64), 0, 0
+                return 2, s, frozen(np.empty(0)), frozen(np.empty(0, np.int64)), 0, 0
             nq += counts[s]
         # Stations in order: P0, the points of segment 0, the control point P1, ..., Pn.
         st = np.empty((nq + nseg + 1, 2))
@@ -886,7 +885,7 @@ def _construct_kernel(path: np.ndarray, F: np.ndarray, counts: np.ndarray):
     for s in range(k - 1):  # a segment's fractions are used all or none
         ints[2 * n + s] = off[s]
         ints[2 * n + k - 1 + s] = off[s] + counts[s] if counts[s] and used[off[s]] else off[s]
-    return 0, -1, out, ints, nst, n
+    return 0, -1, frozen(out), frozen(ints), nst, n
 
 
 def _collinear_length(B: np.ndarray, C: np.ndarray, t0: np.ndarray) -> np.ndarray:

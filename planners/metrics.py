@@ -20,6 +20,7 @@ import numpy as np
 
 from .arrays import ValueEq, readonly
 from .bezier import Trajectory
+from .frozen import frozen
 
 __all__ = ["ShapeMetrics", "shape_metrics", "CONTINUITY_TOLERANCE", "DEVIATION_TOLERANCE"]
 
@@ -545,7 +546,7 @@ def _metrics_kernel(ctrl: np.ndarray, deg: np.ndarray, power: np.ndarray, length
     lens = np.empty(n)  # a copy of the (read-only) lengths, so that _np_sum compiles once, for `out`'s type
     for i in range(n):
         lens[i] = lengths[i]
-    return kmax, out, g1, c1, g2, c2, dev, _np_sum(lens, np.int64(0), n), heading
+    return kmax, frozen(out), g1, c1, g2, c2, dev, _np_sum(lens, np.int64(0), n), heading
 
 
 def shape_metrics(traj: Trajectory) -> ShapeMetrics:
@@ -564,8 +565,7 @@ def _shape_metrics(traj: Trajectory, poly: np.ndarray, lengths: np.ndarray | Non
         lengths = traj.arc_lengths()
     kmax, fl, g1, c1, g2, c2, dev, length, heading = _metrics_kernel(
         traj._ctrl, traj._deg, traj._power, lengths, poly,  # type: ignore[attr-defined]
-        CONTINUITY_TOLERANCE, DEVIATION_TOLERANCE)
-    fl.setflags(write=False)
+        CONTINUITY_TOLERANCE, DEVIATION_TOLERANCE)  # fl comes read-only (planners.frozen)
     j = len(lengths) - 1
     if length != length or heading != heading:  # more than 128 pieces: numpy's own sums (_np_sum)
         length, heading = traj.length, float(fl[4 * j:4 * j + j + 1].sum() + fl[5 * j + 1:].sum())

@@ -42,6 +42,7 @@ import shapely
 from .arrays import ValueEq, readonly
 from .bezier import Trajectory, _point, _sample_kernel
 from .grid import BLOCKED, BUFFER, CLASS_NAMES, FORBIDDEN_BITS, Environment
+from .frozen import frozen
 
 __all__ = [
     "POINT_CLASSES",
@@ -604,7 +605,7 @@ def _judge_kernel(ctrl: np.ndarray, deg: np.ndarray, power: np.ndarray, classes:
         clear_n = 0.0
     elif hit_n:  # pragma: no cover - see above
         clear_n = _clearance_of(power, classes, _BITS_N, zero, n, np.inf, rings_n)
-    return fl, idx, cls, out, bad_with, bad_without, cs, cn, clear_s, clear_n, run_s, run_n
+    return frozen(fl), frozen(idx), frozen(cls), frozen(out), bad_with, bad_without, cs, cn, clear_s, clear_n, run_s, run_n
 
 
 @numba.njit(cache=True, no_cfunc_wrapper=True)
@@ -1037,10 +1038,7 @@ def _judge(classes: np.ndarray, traj: Trajectory, lo: int = 0, hi: int = 0, judg
     fl, idx, cls, ex, bad_with, bad_without, cs, cn, clear_s, clear_n, run_s, run_n = _judge_kernel(
         traj._ctrl, traj._deg, traj._power, classes, lo, hi,  # type: ignore[attr-defined]
         *(judged if judged is not None else _NO_JUDGED), CONTACT_TOLERANCE)
-    fl.setflags(write=False)  # what a curve sharing pieces with this one takes: read-only, as _NO_JUDGED
-    idx.setflags(write=False)
-    cls.setflags(write=False)
-    ex.setflags(write=False)
+    # fl, idx, cls and ex come read-only (planners.frozen): what a curve sharing pieces with this one takes, as _NO_JUDGED
     pts = traj._adopt_samples(fl, idx)
     kept = (lo, fl, idx, cls, ex, cs, cn, run_s, run_n)
     r_with, r_without, e_with, e_without = cls[0], cls[1], cls[2], cls[3]  # half the cost of unpacking the rows

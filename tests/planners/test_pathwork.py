@@ -585,7 +585,9 @@ def test_adaptive_approaches_share_iteration_zero_only_when_it_is_the_same():
 def test_samples_verdicts_and_metrics_arrays_are_read_only_however_they_were_made():
     """The samples (points, pieces, parameters, arc lengths) reach a trajectory two ways — sampled
     on their own, or adopted from the judge kernel's output — and both must leave them read-only,
-    as every verdict's and metrics' array."""
+    as every verdict's and metrics' array and the construction's (control points, degrees,
+    coefficients, corners, pieces): the kernels hand most of them back read-only, without a
+    ``setflags`` in Python (:mod:`planners.frozen`)."""
     env = Environment.from_ascii("......\n.#....\n....#.\n......")
     path = [[0, 0], [5, 0], [5, 3], [0, 3]]
     alone = smooth(path, "bezier2")
@@ -598,6 +600,8 @@ def test_samples_verdicts_and_metrics_arrays_are_read_only_however_they_were_mad
         arrays += [v.points, v.point_classes, v.contacts, v.contact_intervals]
     m = work.metrics(judged)
     arrays += [m.joint_gap, m.joint_tangent_jump, m.joint_speed_ratio, m.joint_curvature_jump]
+    for t in (alone, judged):  # the construction's arrays (the kernel hands them back read-only: planners.frozen)
+        arrays += [t.coefficients, t._deg, t._ctrl, t._b.corners, *t.pieces]
     assert np.array_equal(alone.sample(), judged.sample())
     assert all(not a.flags.writeable for a in arrays)
     with pytest.raises(ValueError):
