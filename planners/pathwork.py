@@ -31,7 +31,7 @@ from .arrays import readonly
 from .bezier import (_HALF, _NO_FRACTIONS, _QUARTERS, Trajectory, _Built, _construct, _trajectory, as_path,
                      flat_plain_fractions)
 from .metrics import ShapeMetrics, _shape_metrics, shape_metrics
-from .validate import ExactValidator, Verdict, _judge, rounding_verdicts
+from .validate import ExactValidator, Verdict, _judge, _rounding_failures, rounding_verdicts
 
 if TYPE_CHECKING:  # pragma: no cover
     from .grid import Environment
@@ -262,6 +262,27 @@ class PathWork:
             self._judged(curve, self.trajectory("bezier4", built))  # any approach: judging reads the pieces
         pair = curve.rounding if validator == "rounding" else curve.exact
         return pair[0 if safety else 1]  # type: ignore[index]
+
+    def failing_pieces(self, built: _Built, validator: str, safety: bool, first: bool = False) -> list[int]:
+        """The pieces of the curve ``built`` on which its ``(validator, safety)`` verdict fails,
+        ascending (empty: the verdict is ``ok``; only the first if ``first``): what an adaptive
+        approach's driver needs. From the verdict once the curve is judged; a rounding driver's of a
+        curve not judged yet from :func:`planners.validate._rounding_failures` instead (the same
+        pieces, without the exact validator and the clearance: an iteration that fails is never
+        judged in full, and one that passes is when its record asks)."""
+        curve = self._of_ctrl[id(built.ctrl)]
+        if curve.rounding is None and validator == "rounding":
+            bad = _rounding_failures(built.ctrl, built.deg, built.power, self.env.classes, safety, first).tolist()
+        else:
+            v = self.verdict_of(built, validator, safety)
+            if v.ok:
+                return []
+            if validator == "exact":
+                bad = sorted(set(v.contact_intervals[:, 0].astype(np.int64).tolist()))
+            else:
+                piece = self._judged(curve, self.trajectory("bezier4", built)).samples[1]
+                bad = sorted(set(piece[v.point_classes != 0].tolist()))
+        return bad[:1] if first else bad
 
     def verdict(self, traj: Trajectory, validator: str, safety: bool) -> Verdict:
         """The ``(validator, safety)`` verdict of ``traj``."""

@@ -244,7 +244,7 @@ def warm_steps() -> list[tuple[str, str, Any]]:
     """
     from .bezier import _NO_FRACTIONS, _NO_PIECES, _sample_kernel
     from .validate import (_BITS_N, _BITS_S, _NO_JUDGED, _RINGS, CONTACT_TOLERANCE, _clearance_of, _contact_kernel,
-                           _sample_classes)
+                           _rounding_failures, _sample_classes)
 
     env, path, work = _warm_work()
 
@@ -258,6 +258,10 @@ def warm_steps() -> list[tuple[str, str, Any]]:
         return _sample_classes(fl, t._ctrl.shape[0], idx.shape[0], env.classes,  # type: ignore[attr-defined]
                                k0, k1, _NO_JUDGED[3], kd)
 
+    def failures() -> Any:  # an adaptive rounding driver's check (PathWork.failing_pieces)
+        t = traj()
+        return _rounding_failures(t._ctrl, t._deg, t._power, env.classes, True, True)  # type: ignore[attr-defined]
+
     return [
         ("planners.bezier", "_construct_kernel", traj),
         ("planners.metrics", "_metrics_kernel", lambda: work.metrics(traj())),
@@ -266,6 +270,7 @@ def warm_steps() -> list[tuple[str, str, Any]]:
         ("planners.validate", "_contact_kernel",
          lambda: _contact_kernel(traj()._power, env.classes, _BITS_S, _BITS_N, 0, 0, CONTACT_TOLERANCE)),
         ("planners.bezier", "_sample_kernel", lambda: traj().sample()),
+        ("planners.validate", "_rounding_failures", failures),
         ("planners.validate", "_sample_classes", classes),
         ("planners.validate", "_judge_kernel", lambda: work.rounding(traj())),
     ]

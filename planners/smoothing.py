@@ -147,13 +147,13 @@ _NONE = readonly(np.zeros(0, dtype=np.int64))
 def _adaptive(work: PathWork, driver: str, safety: bool, max_iterations: int) -> Trajectory:
     # iteration 0 is bezier4 (2 equal points, 0.25 and 0.75, on every segment): its very pieces
     built = work.plain("bezier4")
-    ok = work.verdict_of(built, driver, safety).ok
+    ok = not work.failing_pieces(built, driver, safety, first=True)  # the driver's verdict, and no more of it
     history = [_first_step(work, ok)]
     it = 0
     while not ok and it < max_iterations and work._corners:
         it += 1
         built = work.named(("equal", 2 + it), lambda: _equal_fractions(work, 2 + it))
-        ok = work.verdict_of(built, driver, safety).ok
+        ok = not work.failing_pieces(built, driver, safety, first=True)
         history.append(_step(it, built, work.corners, ok))
     return work._adapted("adaptive", built, it, bool(ok), tuple(history), driver)
 
@@ -184,14 +184,9 @@ def _equal_fractions(work: PathWork, k: int) -> tuple[np.ndarray, np.ndarray]:
     return repeat_fractions(equal_fractions(k), len(work.segments)), counts
 
 
-def _failing_corners(verdict: Verdict, traj: Trajectory, corner_of_piece: np.ndarray) -> list[int]:
-    """The corners (sorted path indices) whose quadratic piece ``verdict`` fails on: a contact interval
-    (exact) or a flagged sample (rounding) on it."""
-    if verdict.validator == "exact":
-        bad_pieces = verdict.contact_intervals[:, 0].astype(np.int64).tolist()
-    else:
-        piece, _ = traj.sample_params()
-        bad_pieces = piece[verdict.point_classes != 0].tolist()
+def _failing_corners(bad_pieces: list[int], corner_of_piece: np.ndarray) -> list[int]:
+    """The corners (sorted path indices) of the quadratic pieces among ``bad_pieces`` (the pieces a
+    verdict fails on: :meth:`PathWork.failing_pieces`)."""
     corner = corner_of_piece.tolist()
     return sorted({corner[i] for i in bad_pieces} - {-1})
 
@@ -216,24 +211,24 @@ def _adaptive_corner(work: PathWork, driver: str, safety: bool, max_iterations: 
     # level 0 everywhere is bezier4 (g(0) = 0.25, 1 - g(0) = 0.75 on every segment) when there are corners
     if work._corners:
         built = work.plain("bezier4")
-        verdict = work.verdict_of(built, driver, safety)
-        history = [_first_step(work, verdict.ok)]
+        bad = work.failing_pieces(built, driver, safety)
+        history = [_first_step(work, not bad)]
     else:
         built = work.named(("corner", ()), lambda: _corner_fractions(work, []))
-        verdict = work.verdict_of(built, driver, safety)
-        history = [_step(0, built, _NONE, verdict.ok)]
+        bad = work.failing_pieces(built, driver, safety)
+        history = [_step(0, built, _NONE, not bad)]
     it = 0
-    if not verdict.ok and max_iterations:  # tighten the failing corners, round by round
+    if bad and max_iterations:  # tighten the failing corners, round by round
         at = {c: j for j, c in enumerate(work._corners)}  # path index of a corner -> its index in ``level``
         level = [0] * len(at)
-        while not verdict.ok and it < max_iterations:
-            failing = _failing_corners(verdict, work.trajectory("adaptive_corner", built, driver=driver), built.corners)
+        while bad and it < max_iterations:
+            failing = _failing_corners(bad, built.corners)
             if not failing:
                 break
             for c in failing:
                 level[at[c]] += 1
             it += 1
             built = work.named(("corner", tuple(level)), lambda: _corner_fractions(work, level))
-            verdict = work.verdict_of(built, driver, safety)
-            history.append(_step(it, built, readonly(np.array(failing, dtype=np.int64)), verdict.ok))
-    return work._adapted("adaptive_corner", built, it, bool(verdict.ok), tuple(history), driver)
+            bad = work.failing_pieces(built, driver, safety)
+            history.append(_step(it, built, readonly(np.array(failing, dtype=np.int64)), not bad))
+    return work._adapted("adaptive_corner", built, it, not bad, tuple(history), driver)

@@ -40,7 +40,7 @@ import numpy as np
 import shapely
 
 from .arrays import ValueEq, readonly
-from .bezier import Trajectory, _point, _sample_kernel
+from .bezier import _CEIL_SLACK, SAMPLE_SPACING, Trajectory, _arc_length, _point, _sample_kernel
 from .grid import BLOCKED, BUFFER, CLASS_NAMES, FORBIDDEN_BITS, Environment
 from .frozen import frozen
 
@@ -506,6 +506,61 @@ def _sample_classes(fl: np.ndarray, p: int, m: int, classes: np.ndarray, k0: int
         hit_with += c != OK
         hit_without += d != OK
     return out, bad_with, bad_without, hit_with, hit_without
+
+
+@numba.njit(cache=True, no_cfunc_wrapper=True)
+def _rounding_failures(ctrl: np.ndarray, deg: np.ndarray, power: np.ndarray, classes: np.ndarray, safety: bool,
+                       first: bool) -> np.ndarray:
+    """The pieces on which the rounding validator fails a sample, with the safety feature or
+    without, ascending and each once (only the first such piece if ``first``): what an adaptive
+    approach's driver asks of a curve it has not judged yet, without the exact validator, the
+    clearance or the samples kept. Empty: the rounding verdict is ``ok``.
+
+    The samples are :func:`planners.bezier._sample_kernel`'s, made by the same expressions (so the
+    same points), and each is judged as :func:`_sample_classes` judges it (the same cell, the same
+    class); a piece's remaining samples are skipped once one fails, and everything after the first
+    failure if ``first``."""
+    n = ctrl.shape[0]
+    out = np.empty(n, dtype=np.int64)
+    r = 0
+    # the curve's first point (piece 0 at t = 0), then t = 1/steps ... 1 of every piece
+    px, py = _point(ctrl, deg, np.int64(0), 0.0)
+    c, lx, ly, lc = _rounding_class(px, py, classes, safety, np.inf, np.inf, np.int64(OK))  # not a literal: one version
+    if c != OK:
+        out[0] = 0
+        r = 1
+        if first:
+            return frozen(out[:r])
+    for i in range(n):
+        if r and out[r - 1] == i:  # piece 0, failing at its first point already
+            continue
+        steps = max(2, int(np.ceil(_arc_length(power, deg, i) / SAMPLE_SPACING - _CEIL_SLACK)))
+        for j in range(1, steps + 1):
+            px, py = _point(ctrl, deg, i, j / steps)
+            c, lx, ly, lc = _rounding_class(px, py, classes, safety, lx, ly, lc)
+            if c != OK:
+                out[r] = i
+                r += 1
+                if first:
+                    return frozen(out[:r])
+                break
+    return frozen(out[:r])
+
+
+@numba.njit(cache=True, no_cfunc_wrapper=True)
+def _rounding_class(px: float, py: float, classes: np.ndarray, safety: bool, lx: float, ly: float, lc: int):
+    """The rounding class of the point ``(px, py)`` with the safety feature or without, as
+    :func:`_sample_classes` finds it: ``(class, lx, ly, lc)``, the last cell the points were
+    strictly inside (``lx, ly``) and its class, kept or updated."""
+    if lx - 0.5 < px < lx + 0.5 and ly - 0.5 < py < ly + 0.5:  # strictly inside that cell again
+        return lc, lx, ly, lc
+    fx, fy = np.floor(px + 0.5), np.floor(py + 0.5)
+    if fx - 0.5 < px < fx + 0.5 and fy - 0.5 < py < fy + 0.5:
+        a, b = _cell_pair(int(fx), int(fy), classes)
+        c = a if safety else b
+        return c, fx, fy, c
+    a, b = _cell_pair(int(np.rint(px)), int(np.rint(py)), classes)
+    return (a if safety else b), lx, ly, lc
 
 
 @numba.njit(cache=True, no_cfunc_wrapper=True)

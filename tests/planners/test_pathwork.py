@@ -646,3 +646,71 @@ def test_max_deviation_solved_in_closed_form_is_the_maximum(seed):
         assert oracle - DEVIATION_TOLERANCE <= got <= oracle + 1e-12, (got, oracle)
         closed_used += got != plain
     assert closed_used >= 8  # the closed form decided some of them (their values differ from the halving's)
+
+
+# ------------------------------------------------------------------ the adaptive drivers' light check
+def _light_cases():
+    """Curves of campaign paths (every fixed approach, equal points 3-6, corner levels) and of an
+    axis-aligned path whose samples fall on cell borders (ties), next to blocked and buffer cells."""
+    from planners.smoothing import _corner_fractions, _equal_fractions
+
+    border = Environment.from_ascii("#.......\n........\n..#.....\n.....#..\n........", buffer=1)
+    cases = [(border, np.array([[1, 1], [7, 1], [7, 4], [0, 4]], dtype=np.int64))] + PATHS
+    out = []
+    for env, path in cases:
+        work = PathWork(env, path)
+        built = [work.plain(a) for a in ("bezier1", "bezier2", "bezier3", "bezier4")]
+        built += [work.build(*_equal_fractions(work, k)) for k in range(3, 7)]
+        if work._corners:
+            built.append(work.build(*_corner_fractions(work, [j % 3 for j in range(len(work._corners))])))
+        out += [(env, work, b) for b in built]
+    return out
+
+
+def test_the_drivers_light_rounding_check_fails_the_pieces_the_rounding_verdict_fails():
+    """:func:`planners.validate._rounding_failures` (an adaptive rounding driver's check of a curve
+    it has not judged) against the per-point rounding oracle on the curve's own samples: the same
+    failing pieces, with and without the safety feature, and their first alone with ``first``;
+    and the verdict ``PathWork.failing_pieces`` gives once the curve is judged agrees. Sampling
+    other points, rounding a tie half up, or stopping at the first failing piece without ``first``
+    fails it."""
+    from planners.validate import _rounding_failures
+
+    several = ties = 0
+    for env, work, built in _light_cases():
+        traj = work.trajectory("bezier4", built)
+        pts = traj.sample()
+        piece, _ = traj.sample_params()
+        ties += int(np.count_nonzero(np.any(np.abs(pts - np.floor(pts) - 0.5) == 0.0, axis=1)))
+        for safety in (True, False):
+            want = sorted(set(piece[_rounding_oracle(env, pts, safety) != OK].tolist()))
+            got = _rounding_failures(built.ctrl, built.deg, built.power, env.classes, safety, False)
+            assert got.tolist() == want and not got.flags.writeable
+            assert _rounding_failures(built.ctrl, built.deg, built.power, env.classes, safety, True).tolist() == want[:1]
+            assert work.failing_pieces(built, "rounding", safety) == want  # light: not judged yet
+            several += len(want) > 1
+    for env, work, built in _light_cases():  # judged first: the pieces from the verdict
+        traj = work.trajectory("bezier4", built)
+        for safety in (True, False):
+            v = work.verdict_of(built, "rounding", safety)
+            assert work.failing_pieces(built, "rounding", safety) == sorted(set(
+                traj.sample_params()[0][v.point_classes != OK].tolist()))
+            assert (work.failing_pieces(built, "rounding", safety) == []) == v.ok
+            iv = work.verdict_of(built, "exact", safety).contact_intervals
+            assert work.failing_pieces(built, "exact", safety) == sorted(set(iv[:, 0].astype(int).tolist()))
+    assert several >= 8 and ties > 100, (several, ties)  # curves failing on several pieces, and samples on borders
+    # a tie that decides: the first point (4.5, 1) rounds to even, (4, 1), a buffer cell; half up it
+    # would be (5, 1), open, as every other sample of the piece
+    from planners.bezier import _NO_FRACTIONS, _NO_PIECES, _sample_kernel
+
+    env = Environment.from_ascii("...#....\n........\n........", buffer=1)
+    ctrl = np.array([[[4.5, 1.0], [5.25, 1.0], [6.0, 1.0]]])
+    power = np.array([[[4.5, 1.0], [1.5, 0.0], [0.0, 0.0]]])
+    deg = np.array([1], dtype=np.int64)
+    for a in (ctrl, power, deg):
+        a.setflags(write=False)
+    fl, idx = _sample_kernel(ctrl, deg, power, 0, 0, 0, _NO_FRACTIONS, _NO_PIECES)[:2]
+    pts = fl[1:1 + 2 * len(idx)].reshape(-1, 2)
+    assert _rounding_oracle(env, pts, True).tolist() == [BUFFER_HIT] + [OK] * (len(pts) - 1)
+    assert _rounding_failures(ctrl, deg, power, env.classes, True, False).tolist() == [0]
+    assert _rounding_failures(ctrl, deg, power, env.classes, False, False).tolist() == []

@@ -90,7 +90,9 @@ def test_a_python_run_compiles_and_loads_nothing(tmp_path):
     res = json.loads(out.splitlines()[-1])
     assert res["found"] and res["approaches"] == 7
     assert res["compiled"] == []
-    assert len(res["uncached"]) == 4  # the cache is as empty as before
+    from tools.compile_note import PLAN_KERNELS
+
+    assert res["uncached"] == [f"{m}.{f}" for m, f in PLAN_KERNELS]  # the cache is as empty as before
 
 
 def test_a_plan_over_budget_is_made_again_on_compiled_kernels(monkeypatch, capsys):
