@@ -354,7 +354,13 @@ def _construct(path: np.ndarray, F: np.ndarray, counts: np.ndarray, fractions: t
             raise PlanningError(f"fractions: segment {seg} needs strictly increasing values in (0, 1), "
                                 f"got {F[o:o + counts[seg]].tolist()}")
         raise PlanningError(f"fractions: interior segment {seg} needs at least one inserted point")
-    c = 6 * n  # fl and ints come read-only (planners.frozen)
+    return _built_of(F, fl, ints, n, fractions)
+
+
+def _built_of(F: np.ndarray, fl: np.ndarray, ints: np.ndarray, n: int, fractions: tuple | None) -> _Built:
+    """The :class:`_Built` of :func:`_construct_kernel`'s output ``fl``, ``ints`` (``n`` pieces, read-only:
+    :mod:`planners.frozen`) for flat fractions ``F``; ``fractions`` per segment when known, else views of ``F``."""
+    c = 6 * n
     if fractions is None:  # views of F (read-only)
         r = ints[2 * n:].tolist()
         k = len(r) // 2
@@ -623,11 +629,7 @@ class Trajectory(_LazyPieces, ValueEq):
         the samples unless sampled already (then the same values); the sample points."""
         d = self.__dict__
         if d["_samples"] is None:
-            n, m = len(self._deg), len(idx)  # type: ignore[attr-defined]
-            pts = fl[n:n + 2 * m].reshape(m, 2)
-            d["_samples"] = (pts, idx, fl[n + 2 * m:])
-            d["_lengths"] = fl[:n]
-            return pts
+            d["_samples"], d["_lengths"] = _samples_of(fl, idx, len(self._deg))  # type: ignore[attr-defined]
         return d["_samples"][0]
 
     def sample(self) -> np.ndarray:
@@ -638,6 +640,13 @@ class Trajectory(_LazyPieces, ValueEq):
         """(piece index int64, t float64) of every sample point, in sample order."""
         s = self._sampled()
         return s[1], s[2]
+
+
+def _samples_of(fl: np.ndarray, idx: np.ndarray, n: int) -> tuple[tuple[np.ndarray, np.ndarray, np.ndarray], np.ndarray]:
+    """A trajectory's samples ``(points, piece, t)`` and arc lengths from :func:`_sample_kernel`'s output
+    ``(fl, idx)`` for ``n`` pieces (views: read-only if those are)."""
+    m = len(idx)
+    return (fl[n:n + 2 * m].reshape(m, 2), idx, fl[n + 2 * m:]), fl[:n]
 
 
 def _trajectory(approach: str, path: np.ndarray, built: "_Built", iterations: int, converged: bool | None,

@@ -566,9 +566,15 @@ def _shape_metrics(traj: Trajectory, poly: np.ndarray, lengths: np.ndarray | Non
     kmax, fl, g1, c1, g2, c2, dev, length, heading = _metrics_kernel(
         traj._ctrl, traj._deg, traj._power, lengths, poly,  # type: ignore[attr-defined]
         CONTINUITY_TOLERANCE, DEVIATION_TOLERANCE)  # fl comes read-only (planners.frozen)
+    return _metrics_of(lengths, kmax, fl, g1, c1, g2, c2, dev, length, heading)
+
+
+def _metrics_of(lengths: np.ndarray, kmax: float, fl: np.ndarray, g1: bool, c1: bool, g2: bool, c2: bool,
+                dev: float, length: float, heading: float) -> ShapeMetrics:
+    """The :class:`ShapeMetrics` of :func:`_metrics_kernel`'s output for a curve of arc lengths ``lengths``."""
     j = len(lengths) - 1
     if length != length or heading != heading:  # more than 128 pieces: numpy's own sums (_np_sum)
-        length, heading = traj.length, float(fl[4 * j:4 * j + j + 1].sum() + fl[5 * j + 1:].sum())
+        length, heading = float(lengths.sum()), float(fl[4 * j:4 * j + j + 1].sum() + fl[5 * j + 1:].sum())
     m = object.__new__(ShapeMetrics)
     object.__setattr__(m, "__dict__", {  # a dict display: cheaper than filling the instance's own
         "length": length, "max_curvature": kmax, "total_heading_change": heading, "max_deviation": dev,

@@ -15,6 +15,10 @@ one path:
   bezier3, bezier2 and bezier4: :data:`_PARTNERS`), the run of pieces they share: the one judged
   second takes its partner's results for those pieces (:func:`planners.validate._judge`).
 
+On a search's path a run makes the four fixed curves, with their verdicts and metrics, in one
+kernel call (:meth:`PathWork.fixed_all`, :func:`_fixed_kernel`): the same kernels on the same
+arguments, without the dispatches and the Python between them.
+
 A curve's results depend on its pieces alone, so sharing them changes no value: a
 trajectory built here is equal, field for field, to the one :func:`planners.smoothing.smooth`
 builds without a ``PathWork``.
@@ -23,15 +27,21 @@ builds without a ``PathWork``.
 from __future__ import annotations
 
 import functools
+import time
 from typing import TYPE_CHECKING
 
+import numba
 import numpy as np
 
 from .arrays import readonly
-from .bezier import (_HALF, _NO_FRACTIONS, _QUARTERS, Trajectory, _Built, _construct, _trajectory, as_path,
-                     flat_plain_fractions)
-from .metrics import ShapeMetrics, _shape_metrics, shape_metrics
-from .validate import ExactValidator, Verdict, _judge, _rounding_failures, rounding_verdicts
+from .bezier import (_HALF, _NO_FRACTIONS, _QUARTERS, Trajectory, _Built, _built_of, _construct, _construct_kernel,
+                     _samples_of, _trajectory, as_path, flat_plain_fractions)
+from .cycles import cycles, split
+from .frozen import frozen
+from .metrics import (CONTINUITY_TOLERANCE, DEVIATION_TOLERANCE, ShapeMetrics, _metrics_kernel, _metrics_of,
+                      _shape_metrics, shape_metrics)
+from .validate import (CONTACT_TOLERANCE, ExactValidator, Verdict, _judge, _judge_kernel, _rounding_failures,
+                       _verdicts_of, rounding_verdicts)
 
 if TYPE_CHECKING:  # pragma: no cover
     from .grid import Environment
@@ -97,6 +107,78 @@ def _plain_rows(approach: str, nseg: int) -> tuple[np.ndarray, np.ndarray, tuple
 #: :func:`_plain_rows` by (approach, segments), for paths of up to _KEEP_ROWS segments (~1.5 us a curve saved).
 _ROWS_OF: dict[tuple[str, int], tuple] = {}
 _KEEP_ROWS = 256
+
+#: The fixed approaches in the order :func:`_fixed_kernel` makes them: each pair's first (bezier1, bezier2)
+#: before its partner (bezier3, bezier4), which takes the pieces they share from it.
+FIXED_ORDER = ("bezier1", "bezier2", "bezier3", "bezier4")
+
+
+def _rows(approach: str, nseg: int) -> tuple:
+    """:func:`_plain_rows` of ``approach`` on ``nseg`` segments, kept in :data:`_ROWS_OF` for short paths."""
+    rows = _ROWS_OF.get((approach, nseg))
+    if rows is None:
+        rows = _plain_rows(approach, nseg)
+        if nseg <= _KEEP_ROWS:
+            _ROWS_OF[approach, nseg] = rows
+    return rows
+
+
+@numba.njit(cache=True, no_cfunc_wrapper=True)
+def _fixed_curve(path: np.ndarray, F: np.ndarray, C: np.ndarray, classes: np.ndarray, poly: np.ndarray, lo: int,
+                 hi: int, dlo: int, dfl: np.ndarray, didx: np.ndarray, dcls: np.ndarray, dex: np.ndarray, dcs: int,
+                 dcn: int, dclear_s: float, dclear_n: float, eps: float, tol: float, dev_tol: float,
+                 cyc: np.ndarray):
+    """One fixed approach's curve constructed, judged and measured: the calls :class:`PathWork` makes
+    one by one (:func:`planners.bezier._construct_kernel`, :func:`planners.validate._judge_kernel`
+    with the partner's output ``dlo ...``, :func:`planners.metrics._metrics_kernel`), with arguments of
+    the very types it passes them (one compiled version of each); each phase's cycles added to
+    ``cyc`` (construction, judging, metrics)."""
+    t0 = cycles()
+    err, seg, cfl, ints, m, n = _construct_kernel(path, F, C)
+    c = 6 * n
+    ctrl = cfl[:c].reshape(n, 3, 2)
+    power = cfl[c:2 * c].reshape(n, 3, 2)
+    deg = ints[:n]
+    t1 = cycles()
+    jfl, idx, cls, ex, bw, bwo, cs, cn, clear_s, clear_n, run_s, run_n = _judge_kernel(
+        ctrl, deg, power, classes, lo, hi, dlo, dfl, didx, dcls, dex, dcs, dcn, dclear_s, dclear_n, eps)
+    t2 = cycles()
+    kmax, mfl, g1, c1, g2, c2, dev, length, heading = _metrics_kernel(ctrl, deg, power, jfl[:n], poly, tol, dev_tol)
+    t3 = cycles()
+    cyc[0] += t1 - t0
+    cyc[1] += t2 - t1
+    cyc[2] += t3 - t2
+    return (err, cfl, ints, n, jfl, idx, cls, ex, bw, bwo, cs, cn, clear_s, clear_n, run_s, run_n,
+            kmax, mfl, g1, c1, g2, c2, dev, length, heading)
+
+
+@numba.njit(cache=True, no_cfunc_wrapper=True)
+def _fixed_kernel(path: np.ndarray, classes: np.ndarray, poly: np.ndarray, F1: np.ndarray, C1: np.ndarray,
+                  F2: np.ndarray, C2: np.ndarray, F3: np.ndarray, C3: np.ndarray, F4: np.ndarray, C4: np.ndarray,
+                  lo1: int, hi1: int, lo2: int, hi2: int, lo3: int, hi3: int, lo4: int, hi4: int, eps: float,
+                  tol: float, dev_tol: float):
+    """The four fixed approaches' curves (:data:`FIXED_ORDER`, flat fractions ``F*`` and counts ``C*``)
+    constructed, judged and measured in one call (:func:`_fixed_curve`), and the cycles of the three
+    phases summed over them. ``lo*, hi*``: the run of pieces each shares with its partner (0, 0:
+    none); bezier3 and bezier4 take theirs from bezier1's and bezier2's output, as
+    :meth:`PathWork._judged` hands it over."""
+    cyc = np.zeros(3, dtype=np.int64)
+    nfl = frozen(np.zeros(0))  # no partner's output: empty arrays of the types of one (as planners.validate._NO_JUDGED)
+    nidx = frozen(np.zeros(0, dtype=np.int64))
+    ncls = frozen(np.zeros((4, 0), dtype=np.uint8))
+    none = np.int64(-1)
+    zero = np.int64(0)
+    r1 = _fixed_curve(path, F1, C1, classes, poly, lo1, hi1, none, nfl, nidx, ncls, nfl, zero, zero, np.nan, np.nan,
+                      eps, tol, dev_tol, cyc)
+    r2 = _fixed_curve(path, F2, C2, classes, poly, lo2, hi2, none, nfl, nidx, ncls, nfl, zero, zero, np.nan, np.nan,
+                      eps, tol, dev_tol, cyc)
+    d3 = lo1 if hi3 > lo3 else none
+    r3 = _fixed_curve(path, F3, C3, classes, poly, lo3, hi3, d3, r1[4], r1[5], r1[6], r1[7], r1[10], r1[11], r1[14],
+                      r1[15], eps, tol, dev_tol, cyc)
+    d4 = lo2 if hi4 > lo4 else none
+    r4 = _fixed_curve(path, F4, C4, classes, poly, lo4, hi4, d4, r2[4], r2[5], r2[6], r2[7], r2[10], r2[11], r2[14],
+                      r2[15], eps, tol, dev_tol, cyc)
+    return r1, r2, r3, r4, frozen(cyc)
 
 
 class PathWork:
@@ -178,12 +260,7 @@ class PathWork:
         if built is None:
             nseg = len(self.path) - 1
             if 1 < nseg == len(self._segs) and nseg <= _ROW:  # no zero-length segment (a search's path): slices
-                rows = _ROWS_OF.get((approach, nseg))
-                if rows is None:
-                    rows = _plain_rows(approach, nseg)
-                    if nseg <= _KEEP_ROWS:
-                        _ROWS_OF[approach, nseg] = rows
-                F, C, fractions, lo, hi, key = rows
+                F, C, fractions, lo, hi, key = _rows(approach, nseg)
             else:  # zero-length segments, a lone segment or a very long path: the rule itself (fresh arrays)
                 F, C = flat_plain_fractions(approach, self.segments, max(nseg, 0))
                 fractions = key = None  # the construction's views of F
@@ -192,6 +269,55 @@ class PathWork:
             if hi > lo:
                 self._of_ctrl[id(built.ctrl)].shares = (_PARTNERS[approach], lo, hi)
         return built
+
+    def fixed_all(self, timing: dict[str, float]) -> bool:
+        """Construct, judge and measure the four fixed approaches' curves in one kernel call
+        (:func:`_fixed_kernel`): the curves, samples, verdicts and metrics :meth:`plain`,
+        :meth:`_judged` and :meth:`_measured` would make one call at a time, equal field for field
+        (the same kernels on the same arguments). Only on a search's path (no zero-length segment,
+        ``1 < n <= _ROW`` segments) in an environment, before any of the four is made; False, and
+        nothing done, otherwise. Adds its seconds to ``timing``'s ``smooth_s``, ``rounding_s`` and
+        ``metrics_s``: the kernel call's in the proportion of its phases' cycles (:mod:`planners.cycles`),
+        then what each phase's objects cost."""
+        nseg = len(self.path) - 1
+        if self.env is None or not 1 < nseg == len(self._segs) <= _ROW or any(a in self._named for a in FIXED_ORDER):
+            return False
+        clock = time.perf_counter
+        t0 = clock()
+        rows = [_rows(a, nseg) for a in FIXED_ORDER]
+        if self._poly is None:
+            self._poly = self.path.astype(np.float64)
+        (F1, C1, _, l1, h1, _), (F2, C2, _, l2, h2, _), (F3, C3, _, l3, h3, _), (F4, C4, _, l4, h4, _) = rows
+        *out, cyc = _fixed_kernel(self.path, self.env.classes, self._poly, F1, C1, F2, C2, F3, C3, F4, C4,
+                                  *(l1, h1) if h1 > l1 else (0, 0), *(l2, h2) if h2 > l2 else (0, 0),
+                                  *(l3, h3) if h3 > l3 else (0, 0), *(l4, h4) if h4 > l4 else (0, 0),
+                                  CONTACT_TOLERANCE, CONTINUITY_TOLERANCE, DEVIATION_TOLERANCE)
+        t = clock()
+        smooth, rounding, metrics = split(t - t0, cyc.tolist())
+        for approach, (F, C, fractions, lo, hi, key), r in zip(FIXED_ORDER, rows, out):
+            (err, cfl, ints, n, jfl, idx, cls, ex, bw, bwo, cs, cn, clear_s, clear_n, run_s, run_n,
+             kmax, mfl, g1, c1, g2, c2, dev, length, heading) = r
+            if err:  # pragma: no cover - the fixed rows are valid fractions; _construct says what is wrong
+                _construct(self.path, F, C, fractions)
+            built = self._named[approach] = _built_of(F, cfl, ints, n, fractions)
+            curve = self._curves[key] = self._of_ctrl[id(built.ctrl)] = _Curve(built)
+            curve.samples, curve.lengths = _samples_of(jfl, idx, n)
+            t1 = clock()
+            curve.rounding, curve.exact = _verdicts_of(curve.samples[0], cls, ex, bw, bwo, cs, cn, clear_s, clear_n)
+            if hi > lo:  # as plain() and _judged() leave it, for a partner judged later (none: all four are)
+                curve.shares = (_PARTNERS[approach], lo, hi)
+                curve.judged = (lo, jfl, idx, cls, ex, cs, cn, run_s, run_n)
+            t2 = clock()
+            curve.metrics = _metrics_of(curve.lengths, kmax, mfl, g1, c1, g2, c2, dev, length, heading)
+            t3 = clock()
+            smooth += t1 - t
+            rounding += t2 - t1
+            metrics += t3 - t2
+            t = t3
+        timing["smooth_s"] += smooth
+        timing["rounding_s"] += rounding
+        timing["metrics_s"] += metrics
+        return True
 
     def is_path(self, path: object) -> bool:
         """Whether ``path`` is this work's path (the very object it was built from, or equal to it)."""
@@ -304,3 +430,8 @@ class PathWork:
             self._poly = self.path.astype(np.float64)
         curve.metrics = _shape_metrics(traj, self._poly, curve.lengths)
         return curve.metrics
+
+
+from .compile_lock import guard as _guard  # noqa: E402 - after every kernel of the module
+
+_guard(globals())

@@ -165,6 +165,8 @@ def _approaches(work: PathWork, pairs: Sequence[tuple[str, str | None]], timing:
     """
     clock = time.perf_counter
     new, put = object.__new__, object.__setattr__
+    if pairs is DEFAULT_SMOOTHINGS or _ALL_FIXED <= {name for name, _ in pairs}:  # the four fixed curves at once, if the path allows
+        work.fixed_all(timing)
     smooth = rounding_s = exact_s = metrics_s = 0.0
     records = []
     for name, driver in pairs:
@@ -206,6 +208,9 @@ def _approaches(work: PathWork, pairs: Sequence[tuple[str, str | None]], timing:
 
 
 _RW, _RN, _EW, _EN = VERDICT_KEYS
+#: The phases of a run's timing after the search.
+AFTER_PHASES = ("smooth_s", "rounding_s", "exact_s", "metrics_s")
+_ALL_FIXED = frozenset(PLAIN_APPROACHES)
 
 
 def _warm_work() -> tuple[Environment, np.ndarray, PathWork]:
@@ -224,7 +229,7 @@ def warm_approaches() -> None:
     before a first plan, once :func:`warm_steps` have been shared out between two processes.
     """
     env, path, work = _warm_work()
-    _approaches(work, DEFAULT_SMOOTHINGS, dict.fromkeys(("smooth_s", "rounding_s", "exact_s", "metrics_s"), 0.0))
+    _approaches(work, DEFAULT_SMOOTHINGS, dict.fromkeys(AFTER_PHASES, 0.0))
 
 
 def warm_steps() -> list[tuple[str, str, Any]]:
@@ -240,7 +245,9 @@ def warm_steps() -> list[tuple[str, str, Any]]:
     parent compiles the search: the large steps first, then the small ones, so that the
     parent, once done, takes what is left from the end in small pieces. The judge kernel
     (:func:`planners.validate._judge_kernel`: sampling, both validators' classes, contacts
-    and clearance) compiles last, once its parts are cached.
+    and clearance) compiles once its parts are cached, and the fixed approaches' kernel
+    (:func:`planners.pathwork._fixed_kernel`, which calls the construction, the judge and the
+    metrics) last.
     """
     from .bezier import _NO_FRACTIONS, _NO_PIECES, _sample_kernel
     from .validate import (_BITS_N, _BITS_S, _NO_JUDGED, _RINGS, CONTACT_TOLERANCE, _clearance_of, _contact_kernel,
@@ -273,6 +280,7 @@ def warm_steps() -> list[tuple[str, str, Any]]:
         ("planners.validate", "_rounding_failures", failures),
         ("planners.validate", "_sample_classes", classes),
         ("planners.validate", "_judge_kernel", lambda: work.rounding(traj())),
+        ("planners.pathwork", "_fixed_kernel", lambda: PathWork(env, path).fixed_all(dict.fromkeys(AFTER_PHASES, 0.0))),
     ]
 
 

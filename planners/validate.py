@@ -1094,8 +1094,15 @@ def _judge(classes: np.ndarray, traj: Trajectory, lo: int = 0, hi: int = 0, judg
         traj._ctrl, traj._deg, traj._power, classes, lo, hi,  # type: ignore[attr-defined]
         *(judged if judged is not None else _NO_JUDGED), CONTACT_TOLERANCE)
     # fl, idx, cls and ex come read-only (planners.frozen): what a curve sharing pieces with this one takes, as _NO_JUDGED
-    pts = traj._adopt_samples(fl, idx)
-    kept = (lo, fl, idx, cls, ex, cs, cn, run_s, run_n)
+    rounding, exact = _verdicts_of(traj._adopt_samples(fl, idx), cls, ex, bad_with, bad_without, cs, cn, clear_s,
+                                   clear_n)
+    return rounding, exact, (lo, fl, idx, cls, ex, cs, cn, run_s, run_n)
+
+
+def _verdicts_of(pts: np.ndarray, cls: np.ndarray, ex: np.ndarray, bad_with: int, bad_without: int, cs: int, cn: int,
+                 clear_s: float, clear_n: float) -> tuple[tuple[Verdict, Verdict], tuple[Verdict, Verdict]]:
+    """The four verdicts, ``(rounding with, without), (exact with, without)``, of :func:`_judge_kernel`'s
+    output (read-only), ``pts`` the sample points."""
     r_with, r_without, e_with, e_without = cls[0], cls[1], cls[2], cls[3]  # half the cost of unpacking the rows
     rounding = (_verdict("rounding", True, bad_with == 0, pts, r_with, _NAN, _EMPTY2, _EMPTY3),
                 _verdict("rounding", False, bad_without == 0, pts, r_without, _NAN, _EMPTY2, _EMPTY3))
@@ -1112,7 +1119,7 @@ def _judge(classes: np.ndarray, traj: Trajectory, lo: int = 0, hi: int = 0, judg
         m = 3 * (cs + cn)
         e_n = _verdict("exact", False, False, pts, e_without, 0.0, ex[m + 2 * cs:].reshape(cn, 2),
                        ex[3 * cs:m].reshape(cn, 3))
-    return rounding, (e_s, e_n), kept
+    return rounding, (e_s, e_n)
 
 
 def _free(clear: float) -> float:

@@ -46,14 +46,17 @@ __all__ = ["PLAN_KERNELS", "APPROACH_KERNELS", "plan_kernels", "uncached_kernels
 #: The kernels a ``plan`` calls from Python (module, function), with the default planner and
 #: risk model (Phi*, node risk; see :func:`plan_kernels`): the search, the Bézier
 #: construction, the sampling with both validators (each judging both safety settings) in
-#: one kernel, the shape metrics, and the rounding check of an adaptive approach's iterations
-#: (:meth:`planners.pathwork.PathWork.failing_pieces`). Their callees compile with them.
+#: one kernel, the shape metrics, the rounding check of an adaptive approach's iterations
+#: (:meth:`planners.pathwork.PathWork.failing_pieces`), and the kernel that makes the four fixed
+#: approaches' curves with the three before it (:meth:`planners.pathwork.PathWork.fixed_all`).
+#: Their callees compile with them.
 PLAN_KERNELS = (
     ("planners.search_kernel", "_search_phi_star_node"),
     ("planners.bezier", "_construct_kernel"),
     ("planners.validate", "_judge_kernel"),
     ("planners.metrics", "_metrics_kernel"),
     ("planners.validate", "_rounding_failures"),
+    ("planners.pathwork", "_fixed_kernel"),
 )
 #: The kernels of :data:`PLAN_KERNELS` that run after the search: compiled in the child process.
 APPROACH_KERNELS = PLAN_KERNELS[1:]

@@ -714,3 +714,91 @@ def test_the_drivers_light_rounding_check_fails_the_pieces_the_rounding_verdict_
     assert _rounding_oracle(env, pts, True).tolist() == [BUFFER_HIT] + [OK] * (len(pts) - 1)
     assert _rounding_failures(ctrl, deg, power, env.classes, True, False).tolist() == [0]
     assert _rounding_failures(ctrl, deg, power, env.classes, False, False).tolist() == []
+
+
+# ------------------------------------------------------------------ the fixed approaches in one call
+def _repeat_first(path: np.ndarray) -> np.ndarray:
+    return np.concatenate([path[:1], path])  # a zero-length first segment
+
+
+@pytest.mark.parametrize("k", range(len(PATHS)))
+def test_the_fixed_curves_made_in_one_call_are_those_made_one_by_one(k, monkeypatch):
+    """:meth:`PathWork.fixed_all` (one kernel call for the four fixed curves, bezier3 and bezier4 taking
+    the pieces they share from bezier1 and bezier2 inside it) against the same curves made one call at
+    a time by another ``PathWork`` and against the unshared validators and metrics: equal field for
+    field. Handing a partner the wrong run of pieces, or another curve's output, fails it."""
+    import planners.pathwork as pw
+    from planners.pathwork import FIXED_ORDER
+    from planners.run import AFTER_PHASES
+
+    env, path = PATHS[k]
+    calls = []
+    real = pw._fixed_kernel
+    monkeypatch.setattr(pw, "_fixed_kernel", lambda *a: calls.append(len(a)) or real(*a))
+    timing = dict.fromkeys(AFTER_PHASES, 0.0)
+    fused, alone, ev = PathWork(env, path), PathWork(env, path), ExactValidator(env)
+    assert fused.fixed_all(timing) and len(calls) == 1
+    assert not fused.fixed_all(timing) and len(calls) == 1  # made already: nothing done
+    assert all(timing[p] > 0.0 for p in ("smooth_s", "rounding_s", "metrics_s")) and timing["exact_s"] == 0.0
+    for a in FIXED_ORDER:
+        t = smooth(path, a, work=fused)
+        one = smooth(path, a, work=alone)
+        assert t == one == smooth(np.array(path), a)
+        for safety in (True, False):
+            assert fused.verdict(t, "rounding", safety) == alone.verdict(one, "rounding", safety) \
+                == validate_rounding(env, t, safety=safety)
+            assert fused.verdict(t, "exact", safety) == alone.verdict(one, "exact", safety) \
+                == ev.validate(t, safety=safety)
+        assert fused.metrics(t) == alone.metrics(one) == shape_metrics(t)
+    assert len(calls) == 1  # asking again made nothing
+
+
+def test_make_run_makes_the_fixed_curves_in_one_call_where_the_path_allows(monkeypatch):
+    """A search's path: one :func:`planners.pathwork._fixed_kernel` call a run; a path with a
+    zero-length segment, a single segment, no environment, or a run without all four fixed approaches:
+    none (each curve made alone), and the same records as the unshared pipeline either way."""
+    import planners.pathwork as pw
+    from planners.run import AFTER_PHASES, _after_search
+
+    calls = []
+    real = pw._fixed_kernel
+    monkeypatch.setattr(pw, "_fixed_kernel", lambda *a: calls.append(1) or real(*a))
+    env, path = PATHS[2]
+    run = make_run(env, tuple(map(int, path[0])), tuple(map(int, path[-1])), trace=False)
+    assert len(calls) == 1 and len(run.approaches) == len(DEFAULT_SMOOTHINGS)
+    open_env = Environment.from_ascii("......\n......\n......")
+    for p, want in ((_repeat_first(path), 0), (np.array([[0, 0], [5, 2]]), 0), (path, 1)):
+        e = env if len(p) > 2 else open_env
+        calls.clear()
+        recs = _after_search(e, p, DEFAULT_SMOOTHINGS, dict.fromkeys(AFTER_PHASES, 0.0))
+        assert len(calls) == want
+        for (approach, driver), rec in zip(DEFAULT_SMOOTHINGS, recs):
+            traj = smooth(np.array(p), approach, env=e, driver=driver)
+            assert rec.trajectory == traj and rec.metrics == shape_metrics(traj)
+            assert rec.verdicts[("rounding", True)] == validate_rounding(e, traj, safety=True)
+    calls.clear()
+    assert not PathWork(None, path).fixed_all(dict.fromkeys(AFTER_PHASES, 0.0))
+    _after_search(env, path, DEFAULT_SMOOTHINGS[1:], dict.fromkeys(AFTER_PHASES, 0.0))  # bezier1 not asked for
+    assert calls == []
+
+
+def test_a_kernels_cycles_share_out_its_seconds():
+    """:func:`planners.cycles.split` by hand, and the compiled counter advancing over work."""
+    import numba
+
+    from planners.cycles import cycles, split
+
+    assert split(1.0, [1, 3, 0]) == [0.25, 0.75, 0.0]
+    assert split(2.0, [-5, 1, 1]) == [0.0, 1.0, 1.0]  # a counter that jumped back: nothing for that phase
+    assert split(2.0, [0, 0, 0]) == [2.0, 0.0, 0.0]  # no counter: the first phase has it all
+
+    @numba.njit
+    def spin(n):
+        t0 = cycles()
+        s = 0.0
+        for i in range(n):
+            s += np.sqrt(i + s)
+        return cycles() - t0, s
+
+    assert spin(100_000)[0] > spin(10)[0] > 0
+    assert cycles() > 0  # Python: perf_counter_ns
