@@ -934,11 +934,20 @@ def _clearance_of(power: np.ndarray, cells: np.ndarray, bits: int, lo: int, hi: 
                     if _segment_box_dist(x0, y0, x1, y1, col, row) - sag > best + 1e-9:
                         continue
                     if sag > 0.0:  # the same test for the quarters: a tighter bound where the part bends
-                        lb = np.inf
+                        # (skipped when every quarter is beyond thr; a quarter whose box is beyond it needs no
+                        # distance, and the first within it settles it: the same decision as their minimum's)
+                        thr = best + 1e-9 + 0.0625 * sag
+                        near = False
                         for m in range(4):
-                            lb = min(lb, _segment_box_dist(quarter[m, 0], quarter[m, 1], quarter[m + 1, 0],
-                                                           quarter[m + 1, 1], col, row))
-                        if lb - 0.0625 * sag > best + 1e-9:
+                            qx0, qy0, qx1, qy1 = quarter[m, 0], quarter[m, 1], quarter[m + 1, 0], quarter[m + 1, 1]
+                            qx = max(0.0, max((col - 0.5) - max(qx0, qx1), min(qx0, qx1) - (col + 0.5)))
+                            qy = max(0.0, max((row - 0.5) - max(qy0, qy1), min(qy0, qy1) - (row + 0.5)))
+                            if qx * qx + qy * qy > thr * thr:
+                                continue
+                            if _segment_box_dist(qx0, qy0, qx1, qy1, col, row) <= thr:
+                                near = True
+                                break
+                        if not near:
                             continue
                     d = _part_square_dist(ax, ay, bx, by, cx, cy, s0, s1, col, row, roots)
                     if d < best:
