@@ -176,25 +176,33 @@ def _approaches(work: PathWork, pairs: Sequence[tuple[str, str | None]], timing:
         else:  # smooth() of a canonical pair on the run's own work, and the run's curve of it
             traj = _smooth(work, name, driver)
             curve = work._curve(traj)
-        t1 = clock()
-        # each result of the curve is computed by the phase that asks for it first
-        if curve is None:
+        # each result of the curve is computed by the phase that asks for it first; one already made
+        # is a look-up, timed with the smoothing (a clock read costs more than the look-up)
+        if curve is None:  # a curve of its own, not the run's work's
+            t1 = clock()
             rounding = work.rounding(traj)
             t2 = clock()
             exact = work.exact_verdicts(traj)
             t3 = clock()
             metrics = work.metrics(traj)
+            t4 = clock()
+            smooth += t1 - t0
+            rounding_s += t2 - t1
+            exact_s += t3 - t2
+            metrics_s += t4 - t3
         else:
-            rounding = (curve.rounding if curve.rounding is not None else work._judged(curve, traj).rounding)
-            t2 = clock()
-            exact = curve.exact
-            t3 = clock()
-            metrics = curve.metrics if curve.metrics is not None else work._measured(curve, traj)
-        t4 = clock()
-        smooth += t1 - t0
-        rounding_s += t2 - t1
-        exact_s += t3 - t2
-        metrics_s += t4 - t3
+            rounding, exact, metrics = curve.rounding, curve.exact, curve.metrics
+            t1 = clock()
+            smooth += t1 - t0
+            if rounding is None:  # judged here: both validators in one kernel call, in rounding_s
+                rounding = work._judged(curve, traj).rounding
+                exact = curve.exact
+                t2 = clock()
+                rounding_s += t2 - t1
+                t1 = t2
+            if metrics is None:
+                metrics = work._measured(curve, traj)
+                metrics_s += clock() - t1
         rec = new(ApproachRecord)  # a frozen dataclass's __init__ costs a microsecond
         # VERDICT_KEYS' order: rounding, exact; with, without
         put(rec, "__dict__", {"trajectory": traj, "metrics": metrics, "verdicts": {
