@@ -259,7 +259,7 @@ class PathWork:
         built = self._named.get(approach)
         if built is None:
             nseg = len(self.path) - 1
-            if 1 < nseg == len(self._segs) and nseg <= _ROW:  # no zero-length segment (a search's path): slices
+            if self._on_rows(nseg):  # no zero-length segment (a search's path): slices
                 F, C, fractions, lo, hi, key = _rows(approach, nseg)
             else:  # zero-length segments, a lone segment or a very long path: the rule itself (fresh arrays)
                 F, C = flat_plain_fractions(approach, self.segments, max(nseg, 0))
@@ -269,6 +269,11 @@ class PathWork:
             if hi > lo:
                 self._of_ctrl[id(built.ctrl)].shares = (_PARTNERS[approach], lo, hi)
         return built
+
+    def _on_rows(self, nseg: int) -> bool:
+        """Whether the fixed approaches' points come from the constant rows (:func:`_rows`) on this path
+        of ``nseg`` segments: a search's path, with no zero-length segment and ``1 < nseg <= _ROW``."""
+        return 1 < nseg == len(self._segs) <= _ROW
 
     def fixed_all(self, timing: dict[str, float]) -> bool:
         """Construct, judge and measure the four fixed approaches' curves in one kernel call
@@ -280,18 +285,17 @@ class PathWork:
         ``metrics_s``: the kernel call's in the proportion of its phases' cycles (:mod:`planners.cycles`),
         then what each phase's objects cost."""
         nseg = len(self.path) - 1
-        if self.env is None or not 1 < nseg == len(self._segs) <= _ROW or any(a in self._named for a in FIXED_ORDER):
+        if self.env is None or not self._on_rows(nseg) or any(a in self._named for a in FIXED_ORDER):
             return False
         clock = time.perf_counter
         t0 = clock()
         rows = [_rows(a, nseg) for a in FIXED_ORDER]
         if self._poly is None:
             self._poly = self.path.astype(np.float64)
-        (F1, C1, _, l1, h1, _), (F2, C2, _, l2, h2, _), (F3, C3, _, l3, h3, _), (F4, C4, _, l4, h4, _) = rows
-        *out, cyc = _fixed_kernel(self.path, self.env.classes, self._poly, F1, C1, F2, C2, F3, C3, F4, C4,
-                                  *(l1, h1) if h1 > l1 else (0, 0), *(l2, h2) if h2 > l2 else (0, 0),
-                                  *(l3, h3) if h3 > l3 else (0, 0), *(l4, h4) if h4 > l4 else (0, 0),
-                                  CONTACT_TOLERANCE, CONTINUITY_TOLERANCE, DEVIATION_TOLERANCE)
+        arrays = [a for F, C, _, _, _, _ in rows for a in (F, C)]  # F1, C1, ..., F4, C4
+        spans = [s for _, _, _, lo, hi, _ in rows for s in ((lo, hi) if hi > lo else (0, 0))]  # (0, 0): none shared
+        *out, cyc = _fixed_kernel(self.path, self.env.classes, self._poly, *arrays, *spans, CONTACT_TOLERANCE,
+                                  CONTINUITY_TOLERANCE, DEVIATION_TOLERANCE)
         t = clock()
         smooth, rounding, metrics = split(t - t0, cyc.tolist())
         for approach, (F, C, fractions, lo, hi, key), r in zip(FIXED_ORDER, rows, out):
@@ -405,9 +409,8 @@ class PathWork:
                 return []
             if validator == "exact":
                 bad = sorted(set(v.contact_intervals[:, 0].astype(np.int64).tolist()))
-            else:
-                piece = self._judged(curve, self.trajectory("bezier4", built)).samples[1]
-                bad = sorted(set(piece[v.point_classes != 0].tolist()))
+            else:  # verdict_of judged the curve: its samples' pieces
+                bad = sorted(set(curve.samples[1][v.point_classes != 0].tolist()))
         return bad[:1] if first else bad
 
     def verdict(self, traj: Trajectory, validator: str, safety: bool) -> Verdict:

@@ -40,7 +40,7 @@ from .bezier import (PLAIN_APPROACHES, AdaptiveStep, Trajectory, as_path, check_
                      repeat_fractions)
 from .errors import PlanningError
 from .pathwork import PathWork
-from .validate import ExactValidator, Verdict
+from .validate import ExactValidator
 
 if TYPE_CHECKING:  # pragma: no cover
     from .grid import Environment

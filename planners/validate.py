@@ -465,6 +465,25 @@ def _true_classes(pts: np.ndarray, classes: np.ndarray) -> np.ndarray:
 
 
 @numba.njit(cache=True, no_cfunc_wrapper=True)
+def _sample_cell(px: float, py: float, classes: np.ndarray, lx: float, ly: float, la: int, lb: int):
+    """The rounding classes, with and without the safety feature, of the sample ``(px, py)``:
+    ``(a, b, border, lx, ly, la, lb)``. ``(lx, ly)`` is the last cell the samples were strictly
+    inside and ``la, lb`` its classes: a sample strictly inside it again is that cell's, with no
+    look-up; one strictly inside another cell is that cell's (which becomes the last); one on a
+    border (or a half-integer tie) is :func:`_cell_pair` of the rounded cell, ``border`` True (its
+    true class is not its cell's: :func:`_true_class`). The one rule of :func:`_sample_classes` and
+    :func:`_rounding_failures`."""
+    if lx - 0.5 < px < lx + 0.5 and ly - 0.5 < py < ly + 0.5:  # strictly inside that cell again
+        return la, lb, False, lx, ly, la, lb
+    fx, fy = np.floor(px + 0.5), np.floor(py + 0.5)
+    if fx - 0.5 < px < fx + 0.5 and fy - 0.5 < py < fy + 0.5:
+        a, b = _cell_pair(int(fx), int(fy), classes)
+        return a, b, False, fx, fy, a, b
+    a, b = _cell_pair(int(np.rint(px)), int(np.rint(py)), classes)
+    return a, b, True, lx, ly, la, lb
+
+
+@numba.njit(cache=True, no_cfunc_wrapper=True)
 def _sample_classes(fl: np.ndarray, p: int, m: int, classes: np.ndarray, k0: int, k1: int, dcls: np.ndarray,
                     kd: int):
     """Both validators' classes of the ``m`` points at ``fl[p + 2k], fl[p + 2k + 1]``: rows rounding
@@ -481,25 +500,15 @@ def _sample_classes(fl: np.ndarray, p: int, m: int, classes: np.ndarray, k0: int
     out = np.empty((4, m), dtype=np.uint8)
     bad_with = bad_without = hit_with = hit_without = 0
     lx = ly = np.inf  # the cell of the last point strictly inside one (samples 0.1 apart: ~10 a cell)
-    la = lb = OK
+    la = lb = np.int64(OK)  # not the literal OK, which would compile a second _sample_cell
     for k in range(m):
         if k0 <= k < k1:
             j = k + kd - k0
             a, b, c, d = dcls[0, j], dcls[1, j], dcls[2, j], dcls[3, j]
         else:
             px, py = fl[p + 2 * k], fl[p + 2 * k + 1]
-            if lx - 0.5 < px < lx + 0.5 and ly - 0.5 < py < ly + 0.5:  # strictly inside that cell again
-                a = c = la
-                b = d = lb
-            else:
-                fx, fy = np.floor(px + 0.5), np.floor(py + 0.5)
-                if fx - 0.5 < px < fx + 0.5 and fy - 0.5 < py < fy + 0.5:
-                    a, b = _cell_pair(int(fx), int(fy), classes)
-                    c, d = a, b
-                    lx, ly, la, lb = fx, fy, a, b
-                else:
-                    a, b = _cell_pair(int(np.rint(px)), int(np.rint(py)), classes)
-                    c, d = _true_class(px, py, classes)
+            a, b, border, lx, ly, la, lb = _sample_cell(px, py, classes, lx, ly, la, lb)
+            c, d = _true_class(px, py, classes) if border else (a, b)
         out[0, k], out[1, k], out[2, k], out[3, k] = a, b, c, d
         bad_with += a != OK
         bad_without += b != OK
@@ -517,16 +526,16 @@ def _rounding_failures(ctrl: np.ndarray, deg: np.ndarray, power: np.ndarray, cla
     clearance or the samples kept. Empty: the rounding verdict is ``ok``.
 
     The samples are :func:`planners.bezier._sample_kernel`'s, made by the same expressions (so the
-    same points), and each is judged as :func:`_sample_classes` judges it (the same cell, the same
-    class); a piece's remaining samples are skipped once one fails, and everything after the first
+    same points), and each is judged as :func:`_sample_classes` judges it (:func:`_sample_cell`);
+    a piece's remaining samples are skipped once one fails, and everything after the first
     failure if ``first``."""
     n = ctrl.shape[0]
     out = np.empty(n, dtype=np.int64)
     r = 0
     # the curve's first point (piece 0 at t = 0), then t = 1/steps ... 1 of every piece
     px, py = _point(ctrl, deg, np.int64(0), 0.0)
-    c, lx, ly, lc = _rounding_class(px, py, classes, safety, np.inf, np.inf, np.int64(OK))  # not a literal: one version
-    if c != OK:
+    a, b, _, lx, ly, la, lb = _sample_cell(px, py, classes, np.inf, np.inf, np.int64(OK), np.int64(OK))
+    if (a if safety else b) != OK:
         out[0] = 0
         r = 1
         if first:
@@ -537,30 +546,14 @@ def _rounding_failures(ctrl: np.ndarray, deg: np.ndarray, power: np.ndarray, cla
         steps = max(2, int(np.ceil(_arc_length(power, deg, i) / SAMPLE_SPACING - _CEIL_SLACK)))
         for j in range(1, steps + 1):
             px, py = _point(ctrl, deg, i, j / steps)
-            c, lx, ly, lc = _rounding_class(px, py, classes, safety, lx, ly, lc)
-            if c != OK:
+            a, b, _, lx, ly, la, lb = _sample_cell(px, py, classes, lx, ly, la, lb)
+            if (a if safety else b) != OK:
                 out[r] = i
                 r += 1
                 if first:
                     return frozen(out[:r])
                 break
     return frozen(out[:r])
-
-
-@numba.njit(cache=True, no_cfunc_wrapper=True)
-def _rounding_class(px: float, py: float, classes: np.ndarray, safety: bool, lx: float, ly: float, lc: int):
-    """The rounding class of the point ``(px, py)`` with the safety feature or without, as
-    :func:`_sample_classes` finds it: ``(class, lx, ly, lc)``, the last cell the points were
-    strictly inside (``lx, ly``) and its class, kept or updated."""
-    if lx - 0.5 < px < lx + 0.5 and ly - 0.5 < py < ly + 0.5:  # strictly inside that cell again
-        return lc, lx, ly, lc
-    fx, fy = np.floor(px + 0.5), np.floor(py + 0.5)
-    if fx - 0.5 < px < fx + 0.5 and fy - 0.5 < py < fy + 0.5:
-        a, b = _cell_pair(int(fx), int(fy), classes)
-        c = a if safety else b
-        return c, fx, fy, c
-    a, b = _cell_pair(int(np.rint(px)), int(np.rint(py)), classes)
-    return (a if safety else b), lx, ly, lc
 
 
 @numba.njit(cache=True, no_cfunc_wrapper=True)
