@@ -204,23 +204,34 @@ def after_search_ratio(timings: list[dict[str, float]]) -> None:
     code of then (afc59c1, on this machine), gives 50-54x over ``search_s`` and 37-39x over
     ``search_wall_s`` (3.3-3.7x with each worker's cache-loading first plan). The ratio over
     ``search_wall_s``, the ``plan()`` call (its checks and result record too), is printed as well,
-    a lesser figure. The runs that loaded numba's cache (each worker's first plan) are left out of
-    the steady figures: their ``search_wall_s`` is a load, not a search."""
+    a lesser figure.
+
+    A campaign's worker loads every kernel before its first run
+    (:func:`planners.campaign_items.warm`), so no run's timing holds a cache load. Archives of
+    trees before it have runs that loaded numba's cache: each worker's first plan (its
+    ``search_wall_s`` is a load, not a search; those are found and left out of the steady
+    figures, printed then beside those of all runs) and the first run of each worker whose
+    adaptive approach iterated (its phases after the search hold a 10-50 ms load, which no
+    timing tells apart: they stay in)."""
     runs = [t for t in timings if "search_s" in t]
     steady = [t for t in runs if t["search_wall_s"] - t["search_s"] < CACHE_LOAD_S]
-    for name, sel in (("all runs", runs), (f"steady ({len(runs) - len(steady)} cache-loading runs left out)", steady)):
+    sets = [("all runs", runs)]
+    if len(steady) < len(runs):
+        sets.append((f"steady ({len(runs) - len(steady)} cache-loading runs left out)", steady))
+    for name, sel in sets:
         after = sum(t.get(k, 0.0) for t in sel for k in AFTER_SEARCH)
         for denom in ("search_s", "search_wall_s"):
             search = sum(t[denom] for t in sel)
             ratio = after / search if search > 0 else float("inf")
             verdict = f"target <= {AFTER_SEARCH_TARGET:.0f}x: {'PASS' if ratio <= AFTER_SEARCH_TARGET else 'MISS'}"
-            if sel is runs:  # each worker's first plan() loads numba's cache: not a search time
+            if sel is runs and len(sets) > 1:  # a worker's first plan() loaded numba's cache: not a search time
                 judged = "for reference only: the cache loads inflate search_wall_s"
             elif denom == "search_s":
                 judged = f"issue #11's measure, {verdict}"
             else:
                 judged = f"the plan() call, a lesser figure than the issue's: {verdict}"
             print(f"after search / {denom}, {name}: {after:.3f} s / {search:.3f} s = {ratio:.2f}x ({judged})")
+
 
 if __name__ == "__main__":
     raise SystemExit(main())

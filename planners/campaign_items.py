@@ -9,6 +9,7 @@ from ``(campaign_seed, size, index)`` without the rest of the campaign.
 
 from __future__ import annotations
 
+import time
 from dataclasses import asdict, dataclass
 from typing import Any
 
@@ -204,11 +205,42 @@ def _run_config(config: CampaignConfig, item: CampaignItem, prov: dict) -> dict[
     return cfg
 
 
+def warm(config: CampaignConfig) -> float:
+    """Load (or compile) every kernel the runs of a plan campaign ``config`` call, once a process:
+    the search kernel of each algorithm under the campaign's risk model
+    (:func:`planners.search.warmup`) and every kernel after the search
+    (:func:`planners.run.warm_approaches`). The seconds it took (0 once warm).
+
+    :func:`compute_item` calls it first, so that no run's ``timing`` holds numba's cache
+    load: not the first run's ``search_wall_s`` (``plan()`` keeps its own load out of
+    ``search_s`` only), nor the phases after the search of the first run whose path takes a
+    kernel the runs before it did not (an adaptive approach's first iteration loads the
+    construction, judge and metrics kernels on their own, ~40 ms). A worker pays it once,
+    before its first run, whichever runs it is given.
+    """
+    from .run import warm_approaches
+    from .search import warmup
+
+    key = (config.algorithms, config.risk)
+    if key in _warm_keys:
+        return 0.0
+    t0 = time.perf_counter()
+    for algorithm in config.algorithms:
+        warmup(algorithm, config.risk)
+    warm_approaches()
+    _warm_keys.add(key)
+    return time.perf_counter() - t0
+
+
+_warm_keys: set[tuple] = set()  # the (algorithms, risk) that warm() has loaded in this process
+
+
 def compute_item(config: CampaignConfig, item: CampaignItem) -> list[Any]:
     """Every run of one item (one per algorithm), deterministic in (config, item).
 
     Plan campaigns give :class:`Run` records; ``config.unknown`` gives
     :class:`planners.unknown_campaign.FlightRun` records (deterministic but for runtimes).
+    A plan campaign's first item in a process loads every kernel first (:func:`warm`).
     """
     env, start, goal, prov = environment_for(config, item)
     if config.unknown:
@@ -217,6 +249,7 @@ def compute_item(config: CampaignConfig, item: CampaignItem) -> list[Any]:
         return compute_flights(config, item, env, start, goal,
                                {f"{item.group}-{item.index:05d}-{a}": _run_config(config, item, prov)
                                 for a in config.algorithms})
+    warm(config)
     runs = []
     for algorithm in config.algorithms:
         cfg = _run_config(config, item, prov)

@@ -231,13 +231,25 @@ def _warm_work() -> tuple[Environment, np.ndarray, PathWork]:
 def warm_approaches() -> None:
     """Compile (or load from numba's cache) every kernel that smoothing, validation and metrics call.
 
+    Each of :func:`warm_steps` (the kernels one at a time, which an adaptive approach's
+    iterations and a path the fixed curves' one call does not take need), then
     :func:`make_run`'s own calls after the search (:func:`_approaches`, every default
     approach), on a tiny open map: the arguments have the types of a real run's, so the
     code numba caches here is the code a real run loads. ``tools.compile_note`` runs this
-    before a first plan, once :func:`warm_steps` have been shared out between two processes.
+    before a first plan, once :func:`warm_steps` have been shared out between two processes;
+    a campaign's worker before its first run (:func:`planners.campaign_items.compute_item`).
+    Once a process has run it, it returns at once.
     """
+    if _warmed:
+        return
+    for _module, _name, step in warm_steps():
+        step()
     env, path, work = _warm_work()
     _approaches(work, DEFAULT_SMOOTHINGS, dict.fromkeys(AFTER_PHASES, 0.0))
+    _warmed.append(True)
+
+
+_warmed: list[bool] = []  # [True] once warm_approaches has run in this process
 
 
 def warm_steps() -> list[tuple[str, str, Any]]:
