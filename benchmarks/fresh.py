@@ -7,7 +7,9 @@ line from its stdout; a worker that fails reports its error instead of stopping 
 ``cold_start`` measures issue #11's two figures as a user meets them: the first
 ``uavplan plan`` after install (the real CLI default, recording, in a fresh process on
 an empty numba cache) against :data:`COLD_TARGET_S`, and a warm ``import planners`` plus
-first ``plan()`` (a fresh process, the cache filled) against :data:`WARM_TARGET_S`;
+first ``plan()`` (a fresh process, the cache filled) against :data:`WARM_TARGET_S`, each
+as in a README install (without the bench extra's scipy, which numba imports when it is
+installed: :func:`readme_hidden`), the warm ones also as this venv has it;
 ``python -m benchmarks.fresh coldstart`` prints them as PASS/MISS lines
 (:func:`cold_start_targets`), with CPU time (user + sys, the compile child included)
 beside the wall time, since the machine may be shared.
@@ -83,13 +85,85 @@ _LIBRARY_FIRST_PLAN = (
 )
 
 
+def _installed_closure(dist: str, extras: tuple[str, ...]) -> set[str] | None:
+    """The distributions (normalised names) that ``pip install dist[extras]`` brings, from the installed
+    metadata (markers evaluated here); None without ``packaging``."""
+    import importlib.metadata as md
+    import re
+
+    try:
+        from packaging.requirements import Requirement
+    except ImportError:  # pragma: no cover - packaging comes with pip's toolchain nearly everywhere
+        return None
+
+    def norm(name: str) -> str:
+        return re.sub(r"[-_.]+", "-", name).lower()
+
+    seen: set[str] = set()
+    todo = [(dist, extras)]
+    while todo:
+        name, ex = todo.pop()
+        key = norm(name)
+        if (key, ex) in seen:
+            continue
+        seen.add((key, ex))  # type: ignore[arg-type]
+        try:
+            reqs = md.distribution(name).requires or []
+        except md.PackageNotFoundError:
+            continue
+        for line in reqs:
+            r = Requirement(line)
+            if r.marker is None or any(r.marker.evaluate({"extra": e}) for e in (ex or ("",))):
+                todo.append((r.name, tuple(sorted(r.extras))))
+    return {k for k, _ in seen}  # type: ignore[misc]
+
+
+#: Packages a uavplan process imports when they are installed although it needs none of them:
+#: numba's first compile or cache load imports scipy for its BLAS check (~0.2 s of a warm start).
+#: This venv may hold it for the bench extra (python-motion-planning needs it); a README install
+#: (``pip install -e ".[test]"``) has none.
+OPTIONAL_IMPORTS = ("scipy",)
+
+
+def readme_hidden() -> tuple[str, ...]:
+    """Those of :data:`OPTIONAL_IMPORTS` that this venv holds but a README install would not: the
+    ones :func:`cold_start` hides from its processes (an empty tuple when the README's own extras
+    bring them)."""
+    import importlib.util
+
+    closure = _installed_closure("uavplan", ("test",))
+    return tuple(m for m in OPTIONAL_IMPORTS
+                 if importlib.util.find_spec(m) is not None and (closure is None or m not in closure))
+
+
+def _hiding(modules: tuple[str, ...], into: str) -> dict[str, str]:
+    """Env for a fresh process (and its children) in which importing ``modules`` fails as if they
+    were not installed: a ``sitecustomize`` in ``into``, first on ``PYTHONPATH``."""
+    if not modules:
+        return {}
+    Path(into, "sitecustomize.py").write_text(
+        "# benchmarks.fresh: as a README install, which lacks these (an import of them fails)\n"
+        "import sys\n" + "".join(f"sys.modules.setdefault({m!r}, None)\n" for m in modules))
+    return {"PYTHONPATH": into}
+
+
+def _child_env(env_extra: dict[str, str]) -> dict[str, str]:
+    """This process's environment with ``env_extra``, the project's root on ``PYTHONPATH`` (after
+    a ``PYTHONPATH`` of ``env_extra``'s, before this process's)."""
+    env = dict(os.environ)
+    env_extra = dict(env_extra)
+    first = [env_extra.pop("PYTHONPATH")] if env_extra.get("PYTHONPATH") else []
+    env["PYTHONPATH"] = os.pathsep.join(first + [str(ROOT)] + ([env["PYTHONPATH"]] if env.get("PYTHONPATH") else []))
+    env.update(env_extra)
+    return env
+
+
 def _timed(argv: list[str], env_extra: dict[str, str], timeout: float = 600) -> dict:
-    """Run ``argv`` in a fresh process: wall seconds, CPU seconds (user + sys, its children included), exit code."""
+    """Run ``argv`` in a fresh process: wall seconds, CPU seconds (user + sys, its children included), exit code.
+    A ``PYTHONPATH`` in ``env_extra`` goes first, before the project's root."""
     import resource
 
-    env = dict(os.environ)
-    env["PYTHONPATH"] = str(ROOT) + (os.pathsep + env["PYTHONPATH"] if env.get("PYTHONPATH") else "")
-    env.update(env_extra)
+    env = _child_env(env_extra)
     before = resource.getrusage(resource.RUSAGE_CHILDREN)
     t0 = time.perf_counter()
     try:
@@ -114,21 +188,32 @@ def cold_start(*, rounds: int = 1) -> dict:
     Per round: ``uavplan plan`` (the CLI default: random 50×50, Phi*, traced, recorded) on
     the empty cache — the first run after install; the same again (warm); ``uavplan plan
     --no-record`` (warm); and a warm ``import planners`` + first ``plan()`` in a script.
+    Every process runs as in a README install: without :func:`readme_hidden`'s packages
+    (``out["hidden"]``). The three warm ones are timed again as this venv has it (``*_venv``:
+    with them, when some are hidden).
     """
     cli = [sys.executable, "-m", "tools.cli", "plan"]
-    out: dict = {"load": _load(), "rounds": []}
+    hidden = readme_hidden()
+    out: dict = {"load": _load(), "rounds": [], "hidden": list(hidden)}
     for _ in range(rounds):
         with tempfile.TemporaryDirectory(prefix="uavplan-numba-") as cache, \
                 tempfile.TemporaryDirectory(prefix="uavplan-numba-") as cache2, \
-                tempfile.TemporaryDirectory(prefix="uavplan-runs-") as runs:
-            env = {"NUMBA_CACHE_DIR": cache, "UAVPLAN_FIRST_RUN": ""}
+                tempfile.TemporaryDirectory(prefix="uavplan-runs-") as runs, \
+                tempfile.TemporaryDirectory(prefix="uavplan-site-") as site:
+            venv = {"NUMBA_CACHE_DIR": cache, "UAVPLAN_FIRST_RUN": ""}
+            env = {**venv, **_hiding(hidden, site)}
             r = {"cli_cold": _timed(cli + ["--out", runs], env)}
             r["background_s"] = _background_done(env, r["cli_cold"])
             r["cli_warm"] = _timed(cli + ["--out", runs], env)
             r["cli_warm_no_record"] = _timed(cli + ["--no-record"], env)
             r["library_warm"] = _timed([sys.executable, "-c", _LIBRARY_FIRST_PLAN], env)
+            if hidden:
+                r["cli_warm_venv"] = _timed(cli + ["--out", runs], venv)
+                r["cli_warm_no_record_venv"] = _timed(cli + ["--no-record"], venv)
+                r["library_warm_venv"] = _timed([sys.executable, "-c", _LIBRARY_FIRST_PLAN], venv)
             # the same first plan waiting for numba (no Python run): what a plan over tools.first_run's budget costs
-            r["cli_cold_compiled"] = _timed(cli + ["--out", runs], {"NUMBA_CACHE_DIR": cache2, "UAVPLAN_FIRST_RUN": "compile"})
+            r["cli_cold_compiled"] = _timed(cli + ["--out", runs], {**env, "NUMBA_CACHE_DIR": cache2,
+                                                                    "UAVPLAN_FIRST_RUN": "compile"})
             out["rounds"].append(r)
     out["load_after"] = _load()
     return out
@@ -145,9 +230,7 @@ def _background_done(env_extra: dict[str, str], first: dict, timeout: float = 60
     """
     from tools.compile_note import _locked_elsewhere
 
-    env = dict(os.environ)
-    env["PYTHONPATH"] = str(ROOT) + (os.pathsep + env["PYTHONPATH"] if env.get("PYTHONPATH") else "")
-    env.update(env_extra)
+    env = _child_env(env_extra)
     t0 = time.perf_counter() - first.get("wall_s", 0.0)
     lock = subprocess.run([sys.executable, "-c", _COMPILER_LOCK], env=env, capture_output=True, text=True,
                           check=True).stdout.strip()
@@ -170,19 +253,26 @@ def cold_start_targets(d: dict) -> list[tuple[str, str, str, bool | None]]:
     import statistics
 
     rows = []
+    hidden = d.get("hidden") or []
+    venv = f"the same with this venv's {', '.join(hidden)} (the bench extra's; numba imports it)"
     for key, what, limit in (
         ("cli_cold", "first `uavplan plan` after install (empty numba cache, CLI default, recording; "
                      "the kernels' Python code while numba compiles in the background)", COLD_TARGET_S),
         ("cli_cold_compiled", "the same, waiting for numba (`UAVPLAN_FIRST_RUN=compile`; a plan over the Python budget)",
          None),
         ("library_warm", "warm `import planners` + first `plan()` (fresh process, cache filled)", WARM_TARGET_S),
+        ("library_warm_venv", f"  {venv}", None),
         ("cli_warm", "warm `uavplan plan` (fresh process, cache filled, recording)", WARM_TARGET_S),
+        ("cli_warm_venv", f"  {venv}", None),
         ("cli_warm_no_record", "warm `uavplan plan --no-record` (fresh process, cache filled)", WARM_TARGET_S),
+        ("cli_warm_no_record_venv", f"  {venv}", None),
     ):
+        if key not in d["rounds"][0]:  # the *_venv rows: only when some package was hidden
+            continue
         ms = [r[key] for r in d["rounds"]]
         bad = [m["error"] for m in ms if "error" in m]
         if bad:
-            rows.append((what, f"error: {bad[0][:80]}", f"≤ {limit:g} s", None))
+            rows.append((what, f"error: {bad[0][:80]}", "-" if limit is None else f"≤ {limit:g} s", None))
             continue
         wall = statistics.median(m["wall_s"] for m in ms)
         cpu = statistics.median(m["cpu_s"] for m in ms)

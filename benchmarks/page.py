@@ -55,7 +55,10 @@ Install the peers with the `bench` extra (`pip install -e .[bench]`) and run
   (they are sorted by difficulty, so a stride samples all of them deterministically).
 - **Fresh processes** for memory (peak RSS via `VmHWM` after a `clear_refs` reset),
   first-call overhead (a temporary `NUMBA_CACHE_DIR`: run 1 compiles, run 2 loads) and
-  the recording path.
+  the recording path. The cold and warm starts run as in a README install
+  (`pip install -e ".[test]"`): packages this venv holds only for the bench extra and that numba
+  imports when they are installed (scipy, for its BLAS check) are hidden from those processes;
+  the warm starts are timed with them too.
 """
 
 

@@ -355,11 +355,15 @@ class Suite:
         log("cold start: the first `uavplan plan` on an empty numba cache, then warm (fresh processes)")
         d = fresh.cold_start(rounds=1 if self.quick else 3)
         self.data["cold_start"] = d
-        t = Table("Cold and warm start, fresh processes (each round on a new empty numba cache)",
-                  ["round", "first `uavplan plan` (Python, compiling behind)", "cache full after",
-                   "warm `uavplan plan`", "warm `plan --no-record`", "warm import + first `plan()`",
-                   "first plan waiting for numba"])
+        hidden = ", ".join(d.get("hidden") or [])
+        heads = ["round", "first `uavplan plan` (Python, compiling behind)", "cache full after",
+                 "warm `uavplan plan`", "warm `plan --no-record`", "warm import + first `plan()`",
+                 "first plan waiting for numba"]
         keys = ("cli_cold", "background_s", "cli_warm", "cli_warm_no_record", "library_warm", "cli_cold_compiled")
+        if hidden:
+            heads += [f"with {hidden}: warm `uavplan plan`", "`plan --no-record`", "import + first `plan()`"]
+            keys += ("cli_warm_venv", "cli_warm_no_record_venv", "library_warm_venv")
+        t = Table("Cold and warm start, fresh processes (each round on a new empty numba cache)", heads)
 
         def cell(v):
             if not isinstance(v, dict):
@@ -375,6 +379,14 @@ class Suite:
                        "done; the warm runs follow it. 'first plan waiting for numba': UAVPLAN_FIRST_RUN=compile "
                        "on another empty cache, as a plan over the Python budget does; its CPU includes the child "
                        "that compiles the approach kernels beside the search (only when a CPU is spare).")
+        if hidden:
+            t.notes.append(f"Every process runs as in a README install (`pip install -e \".[test]\"`), which has no "
+                           f"{hidden}: this venv holds it for the bench extra (python-motion-planning needs it), and "
+                           "numba imports it at its first compile or cache load (its BLAS check) when it is "
+                           "installed, though uavplan needs none of it; a `sitecustomize` first on PYTHONPATH makes "
+                           f"importing it fail in those processes and their children "
+                           f"(`benchmarks.fresh.readme_hidden`). The last three columns are the warm runs again "
+                           f"with this venv's {hidden}.")
         self.table("cold_start", t)
 
     # ------------------------------------------------------------ 6. recording
