@@ -204,13 +204,11 @@ def cold_start(*, rounds: int = 1) -> dict:
             env = {**venv, **_hiding(hidden, site)}
             r = {"cli_cold": _timed(cli + ["--out", runs], env)}
             r["background_s"] = _background_done(env, r["cli_cold"])
-            r["cli_warm"] = _timed(cli + ["--out", runs], env)
-            r["cli_warm_no_record"] = _timed(cli + ["--no-record"], env)
-            r["library_warm"] = _timed([sys.executable, "-c", _LIBRARY_FIRST_PLAN], env)
-            if hidden:
-                r["cli_warm_venv"] = _timed(cli + ["--out", runs], venv)
-                r["cli_warm_no_record_venv"] = _timed(cli + ["--no-record"], venv)
-                r["library_warm_venv"] = _timed([sys.executable, "-c", _LIBRARY_FIRST_PLAN], venv)
+            for key, argv in (("cli_warm", cli + ["--out", runs]), ("cli_warm_no_record", cli + ["--no-record"]),
+                              ("library_warm", [sys.executable, "-c", _LIBRARY_FIRST_PLAN])):
+                r[key] = _timed(argv, env)
+                if hidden:  # right after it, so both see the machine alike
+                    r[key + "_venv"] = _timed(argv, venv)
             # the same first plan waiting for numba (no Python run): what a plan over tools.first_run's budget costs
             r["cli_cold_compiled"] = _timed(cli + ["--out", runs], {**env, "NUMBA_CACHE_DIR": cache2,
                                                                     "UAVPLAN_FIRST_RUN": "compile"})
