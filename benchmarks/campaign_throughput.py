@@ -192,8 +192,11 @@ def print_issue11(camp: dict, tools: dict, *, full: bool) -> None:
 # ---- issue #11 "After the search": the work after the search against the search itself ----------------
 AFTER_SEARCH = ("smooth_s", "rounding_s", "exact_s", "metrics_s")
 AFTER_SEARCH_TARGET = 3.0
-#: A run whose plan() call exceeds its search kernel by this much loaded numba's cache (each worker's first).
-CACHE_LOAD_S = 0.010
+#: A run whose plan() call exceeds its search kernel by this much loaded numba's cache (each worker's first,
+#: in archives of trees before planners.campaign_items.warm: 0.3-0.7 s). Not less: a run that a busy machine
+#: preempted inside plan() for a few milliseconds is a run like the others, and leaving it out would favour
+#: the figure (a preemption inside the phases after the search stays in).
+CACHE_LOAD_S = 0.100
 
 
 def after_search_ratio(timings: list[dict[str, float]]) -> None:
