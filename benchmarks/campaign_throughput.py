@@ -7,11 +7,14 @@ into a temporary archive using every core, watching the peak memory of the campa
 workers; then times ``uavplan report``, ``uavplan diff`` (the archive against a copy) and
 ``uavplan recheck --summary`` (after one ``uavplan recheck``) on that archive, each a fresh process,
 and reads the per-phase wall-clock times that each run keeps in the archive (``Run.timing``) to
-say where the time goes.
+say where the time goes. Last, the same campaign again with one worker, the setting of the issue's
+own 47x (:func:`one_worker`): its wall time says whether the machine's CPUs run side by side
+unhindered, and its archive gives the ratio without a second worker beside each run.
 
     python -m benchmarks.campaign_throughput            # the full default campaign
     python -m benchmarks.campaign_throughput --envs 100 # a quicker look
     python -m benchmarks.campaign_throughput --slow     # also time report/diff without the summaries
+    python -m benchmarks.campaign_throughput --no-one-worker  # without the one-worker campaign
 """
 
 from __future__ import annotations
@@ -44,6 +47,8 @@ def main(argv=None) -> int:
     ap.add_argument("--workers", type=int, default=None)
     ap.add_argument("--keep", metavar="FILE.mcap", help="keep the archive here")
     ap.add_argument("--slow", action="store_true", help="also time report and diff on the slow path (--no-summaries)")
+    ap.add_argument("--no-one-worker", action="store_true",
+                    help="skip the second campaign, with one worker, whose ratio is the issue's setting")
     args = ap.parse_args(argv)
     cfg = CampaignConfig(envs=args.envs)
     workers = args.workers or default_workers()
@@ -81,7 +86,39 @@ def main(argv=None) -> int:
     print("share of compute: " + ", ".join(f"{p.removesuffix('_s')} {100 * v:.0f} %" for p, v in shares.items())
           + f"; Run assembly: {100 * (1 - sum(shares.values())):.0f} % (archive encoding runs in the workers after this)")
     after_search_ratio(timings)
+    if workers > 1 and not args.no_one_worker:
+        one_worker(cfg, wall)
     return 0
+
+
+def one_worker(cfg: CampaignConfig, wall: float) -> None:
+    """The same campaign with one worker (``uavplan campaign --workers 1 --no-report``): its
+    wall time against ``wall`` (the one with every core), and :func:`after_search_ratio` of its
+    archive. Issue #11's 47x was read from a one-worker campaign's archive. With two workers
+    on two CPUs that share a core, each worker's phases run beside the other's, and their wall
+    clocks time that contention too; it slows the phases after the search (Python and memory-bound)
+    more than the search kernel, so the ratio then rises with it. A one-worker campaign no
+    slower than the one with every core is the sign of such a machine state."""
+    with tempfile.TemporaryDirectory() as tmp:
+        path = Path(tmp) / "one.mcap"
+        argv = _cli("campaign", "--out", str(path), "--sizes", ",".join(map(str, cfg.sizes)), "--envs", str(cfg.envs),
+                    "--workers", "1", "--no-report")
+        out = subprocess.run(argv, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+        if out.returncode != 0:
+            raise SystemExit(f"uavplan campaign --workers 1 failed (exit {out.returncode}): {out.stderr.strip()}")
+        m = re.search(r"campaign archive: .* in ([0-9.]+) s", out.stdout)
+        one = float(m.group(1)) if m else float("nan")
+        timings = [run.timing for run in read_runs(path)]
+    r = one / wall
+    state = (f"below {SHARED_CORES:g}x: the CPUs are not each a core's worth now, and the figures above time their "
+             "contention too" if r < SHARED_CORES else "the CPUs work as cores of their own")
+    print(f"one worker (issue #11's own setting; the same campaign, no report): {one:.1f} s against {wall:.1f} s "
+          f"with every core, {r:.2f}x ({state})")
+    after_search_ratio(timings, label="one worker", measure="issue #11's measure in its one-worker setting")
+
+
+#: One worker's campaign over every core's below this: the cores do not run side by side unhindered.
+SHARED_CORES = 1.3
 
 
 # ----------------------------------------------------------------- issue #11: campaign + report, summaries, memory
@@ -199,7 +236,7 @@ AFTER_SEARCH_TARGET = 3.0
 CACHE_LOAD_S = 0.100
 
 
-def after_search_ratio(timings: list[dict[str, float]]) -> None:
+def after_search_ratio(timings: list[dict[str, float]], label: str = "", measure: str = "issue #11's measure") -> None:
     """Print the summed after-search phases over the summed search time, against issue #11's 3x.
 
     The issue's measure is over ``search_s``, the search kernel's own time (``runtime_s``): its 47x
@@ -218,9 +255,10 @@ def after_search_ratio(timings: list[dict[str, float]]) -> None:
     timing tells apart: they stay in)."""
     runs = [t for t in timings if "search_s" in t]
     steady = [t for t in runs if t["search_wall_s"] - t["search_s"] < CACHE_LOAD_S]
-    sets = [("all runs", runs)]
+    head = f"{label}, " if label else ""
+    sets = [(f"{head}all runs", runs)]
     if len(steady) < len(runs):
-        sets.append((f"steady ({len(runs) - len(steady)} cache-loading runs left out)", steady))
+        sets.append((f"{head}steady ({len(runs) - len(steady)} cache-loading runs left out)", steady))
     for name, sel in sets:
         after = sum(t.get(k, 0.0) for t in sel for k in AFTER_SEARCH)
         for denom in ("search_s", "search_wall_s"):
@@ -230,7 +268,7 @@ def after_search_ratio(timings: list[dict[str, float]]) -> None:
             if sel is runs and len(sets) > 1:  # a worker's first plan() loaded numba's cache: not a search time
                 judged = "for reference only: the cache loads inflate search_wall_s"
             elif denom == "search_s":
-                judged = f"issue #11's measure, {verdict}"
+                judged = f"{measure}, {verdict}"
             else:
                 judged = f"the plan() call, a lesser figure than the issue's: {verdict}"
             print(f"after search / {denom}, {name}: {after:.3f} s / {search:.3f} s = {ratio:.2f}x ({judged})")
