@@ -101,13 +101,11 @@ def one_worker(cfg: CampaignConfig, wall: float) -> None:
     slower than the one with every core is the sign of such a machine state."""
     with tempfile.TemporaryDirectory() as tmp:
         path = Path(tmp) / "one.mcap"
-        argv = _cli("campaign", "--out", str(path), "--sizes", ",".join(map(str, cfg.sizes)), "--envs", str(cfg.envs),
-                    "--workers", "1", "--no-report")
-        out = subprocess.run(argv, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+        out = subprocess.run(_campaign_argv(path, cfg, 1) + ["--no-report"], stdout=subprocess.PIPE,
+                             stderr=subprocess.PIPE, text=True)
         if out.returncode != 0:
             raise SystemExit(f"uavplan campaign --workers 1 failed (exit {out.returncode}): {out.stderr.strip()}")
-        m = re.search(r"campaign archive: .* in ([0-9.]+) s", out.stdout)
-        one = float(m.group(1)) if m else float("nan")
+        one = _campaign_seconds(out.stdout)
         timings = [run.timing for run in read_runs(path)]
     r = one / wall
     state = (f"below {SHARED_CORES:g}x: the CPUs are not each a core's worth now, and the figures above time their "
@@ -146,11 +144,22 @@ def _children(pid: int) -> list[int]:
         return []
 
 
+def _campaign_argv(path: Path, cfg: CampaignConfig, workers: int) -> list[str]:
+    """``uavplan campaign`` of ``cfg``'s sizes and environments into ``path`` with ``workers`` workers."""
+    return _cli("campaign", "--out", str(path), "--sizes", ",".join(map(str, cfg.sizes)), "--envs", str(cfg.envs),
+                "--workers", str(workers))
+
+
+def _campaign_seconds(stdout: str) -> float:
+    """The campaign's own wall time, from its closing line (nan if missing)."""
+    m = re.search(r"campaign archive: .* in ([0-9.]+) s", stdout)
+    return float(m.group(1)) if m else float("nan")
+
+
 def campaign_with_report(path: Path, cfg: CampaignConfig, workers: int) -> dict:
     """``uavplan campaign`` (the real command, its report included) timed from outside, its process tree's
     peak memory sampled from /proc every 50 ms (VmHWM: each process's own peak)."""
-    argv = _cli("campaign", "--out", str(path), "--sizes", ",".join(map(str, cfg.sizes)), "--envs", str(cfg.envs),
-                "--workers", str(workers))
+    argv = _campaign_argv(path, cfg, workers)
     before = resource.getrusage(resource.RUSAGE_CHILDREN)
     t0 = time.perf_counter()
     proc = subprocess.Popen(argv, stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True)
@@ -175,8 +184,7 @@ def campaign_with_report(path: Path, cfg: CampaignConfig, workers: int) -> dict:
     t.join()
     if proc.returncode != 0:
         raise SystemExit(f"uavplan campaign failed (exit {proc.returncode}): {out}")
-    m = re.search(r"campaign archive: .* in ([0-9.]+) s", out)
-    campaign_s = float(m.group(1)) if m else float("nan")
+    campaign_s = _campaign_seconds(out)
     parent = peaks.pop(proc.pid, 0)
     return {"total_s": total, "campaign_s": campaign_s, "parent_kb": parent, "workers_kb": sorted(peaks.values()),
             "workers": workers, "cpu_s": cpu}

@@ -99,14 +99,14 @@ def _installed_closure(dist: str, extras: tuple[str, ...]) -> set[str] | None:
     def norm(name: str) -> str:
         return re.sub(r"[-_.]+", "-", name).lower()
 
-    seen: set[str] = set()
+    seen: set[tuple[str, tuple[str, ...]]] = set()  # (distribution, extras) taken
     todo = [(dist, extras)]
     while todo:
         name, ex = todo.pop()
         key = norm(name)
         if (key, ex) in seen:
             continue
-        seen.add((key, ex))  # type: ignore[arg-type]
+        seen.add((key, ex))
         try:
             reqs = md.distribution(name).requires or []
         except md.PackageNotFoundError:
@@ -115,7 +115,7 @@ def _installed_closure(dist: str, extras: tuple[str, ...]) -> set[str] | None:
             r = Requirement(line)
             if r.marker is None or any(r.marker.evaluate({"extra": e}) for e in (ex or ("",))):
                 todo.append((r.name, tuple(sorted(r.extras))))
-    return {k for k, _ in seen}  # type: ignore[misc]
+    return {k for k, _ in seen}
 
 
 #: Packages a uavplan process imports when they are installed although it needs none of them:

@@ -9,7 +9,6 @@ from ``(campaign_seed, size, index)`` without the rest of the campaign.
 
 from __future__ import annotations
 
-import time
 from dataclasses import asdict, dataclass
 from typing import Any
 
@@ -205,11 +204,11 @@ def _run_config(config: CampaignConfig, item: CampaignItem, prov: dict) -> dict[
     return cfg
 
 
-def warm(config: CampaignConfig) -> float:
-    """Load (or compile) every kernel the runs of a plan campaign ``config`` call, once a process:
-    the search kernel of each algorithm under the campaign's risk model
-    (:func:`planners.search.warmup`) and every kernel after the search
-    (:func:`planners.run.warm_approaches`). The seconds it took (0 once warm).
+def warm(config: CampaignConfig) -> None:
+    """Load (or compile) every kernel the runs of a plan campaign ``config`` call: the search
+    kernel of each algorithm under the campaign's risk model (:func:`planners.search.warmup`)
+    and every kernel after the search (:func:`planners.run.warm_approaches`). Each does its
+    work once a process and returns at once after that.
 
     :func:`compute_item` calls it first, so that no run's ``timing`` holds numba's cache
     load: not the first run's ``search_wall_s`` (``plan()`` keeps its own load out of
@@ -221,18 +220,9 @@ def warm(config: CampaignConfig) -> float:
     from .run import warm_approaches
     from .search import warmup
 
-    key = (config.algorithms, config.risk)
-    if key in _warm_keys:
-        return 0.0
-    t0 = time.perf_counter()
     for algorithm in config.algorithms:
         warmup(algorithm, config.risk)
     warm_approaches()
-    _warm_keys.add(key)
-    return time.perf_counter() - t0
-
-
-_warm_keys: set[tuple] = set()  # the (algorithms, risk) that warm() has loaded in this process
 
 
 def compute_item(config: CampaignConfig, item: CampaignItem) -> list[Any]:

@@ -15,6 +15,7 @@ import sys
 _CHILD = r"""
 import json, sys
 import numba
+import planners.campaign_items as ci
 from planners.campaign_items import CampaignConfig, compute_item, items
 
 def signatures():
@@ -25,6 +26,14 @@ def signatures():
                 if isinstance(v, numba.core.registry.CPUDispatcher):
                     out[f"{name}.{k}"] = len(v.signatures)
     return out
+
+at_first_run = []  # the signatures as the first run begins: loaded before it, not inside its timing
+make_run = ci.make_run
+def watched(*args, **kwargs):
+    if not at_first_run:
+        at_first_run.append(signatures())
+    return make_run(*args, **kwargs)
+ci.make_run = watched
 
 cfg = CampaignConfig(envs=240, sizes=(30,))
 its = items(cfg)
@@ -37,7 +46,7 @@ for it in its[1:]:
     late.update({k: [first.get(k, 0), v] for k, v in now.items() if v != first.get(k, 0) and k not in late})
     if any(a.trajectory.iterations for r in runs for a in r.approaches):
         iterating.append(it.index)
-print(json.dumps({"first": first, "late": late, "iterating": iterating}))
+print(json.dumps({"first": first, "at_first_run": at_first_run[0], "late": late, "iterating": iterating}))
 """
 
 
@@ -51,3 +60,4 @@ def test_no_kernel_is_loaded_after_a_workers_first_item():
                    "planners.metrics._metrics_kernel", "planners.validate._rounding_failures",
                    "planners.pathwork._fixed_kernel", "planners.search_kernel._search_phi_star_node"):
         assert got["first"].get(kernel) == 1, (kernel, got["first"].get(kernel))  # loaded, once
+    assert got["at_first_run"] == got["first"]  # all of it before the first run began
